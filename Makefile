@@ -1,0 +1,50 @@
+# teachapp: two commands on a fresh machine.
+#   make run    set up .venv and start the teaching app on the simulated robot
+#   make test   set up .venv and run the whole suite (lint, types, tests)
+
+PYTHON ?= python3
+VENV   := .venv
+BIN    := $(VENV)/bin
+STAMP  := $(VENV)/.installed
+
+.PHONY: run test lint typecheck pytest bench browser-deps clean
+
+$(STAMP): pyproject.toml
+	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e '.[dev]'
+	@touch $(STAMP)
+
+run: $(STAMP)
+	$(BIN)/teachapp serve
+
+# Chromium for the browser tests: installed from Debian when missing and we are root;
+# otherwise the browser tests say how to get it (and fail under CI=true).
+browser-deps:
+	@if ! command -v chromium >/dev/null 2>&1; then \
+	  if [ "$$(id -u)" = "0" ] && command -v apt-get >/dev/null 2>&1; then \
+	    echo "installing chromium from Debian for the browser tests"; \
+	    (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null) \
+	      || echo "could not install chromium; browser tests will skip (or fail under CI=true)"; \
+	  else \
+	    echo "chromium missing: browser tests will skip. Install it with: sudo apt-get install chromium"; \
+	  fi; \
+	fi
+
+lint: $(STAMP)
+	$(BIN)/ruff check teachapp tests
+	$(BIN)/ruff format --check teachapp tests
+
+typecheck: $(STAMP)
+	$(BIN)/mypy teachapp
+
+pytest: $(STAMP) browser-deps
+	$(BIN)/python -m pytest -q
+
+test: lint typecheck pytest
+
+bench: $(STAMP)
+	$(BIN)/teachapp bench all
+
+clean:
+	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache

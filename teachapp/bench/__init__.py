@@ -1,0 +1,1 @@
+"""Benchmarks: each module has ``run() -> None`` that prints numbers (never asserts)."""
