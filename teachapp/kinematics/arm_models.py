@@ -174,7 +174,8 @@ def load_arm_model(path: Path) -> ArmModel:
     try:
         raw = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
     except (tomllib.TOMLDecodeError, json.JSONDecodeError) as exc:
-        raise ModelError(f"model file {path} is not valid {path.suffix[1:].upper()}: {exc}") from exc
+        kind = path.suffix[1:].upper()
+        raise ModelError(f"model file {path} is not valid {kind}: {exc}") from exc
     if not isinstance(raw, dict):
         raise ModelError(f"model file {path} must hold a table/object of ArmModel fields")
     try:

@@ -44,9 +44,7 @@ def det_j_closed_form(arm: ArmModel, q_rad: Array) -> float:
 
     The Plücker-line Jacobian of Eq. 1–3 has the opposite sign (the spec's −a2·a3·…).
     """
-    return (
-        arm.a2 * arm.a3 * math.sin(q_rad[2]) * math.sin(q_rad[4]) * shoulder_metric_m(arm, q_rad)
-    )
+    return arm.a2 * arm.a3 * math.sin(q_rad[2]) * math.sin(q_rad[4]) * shoulder_metric_m(arm, q_rad)
 
 
 def shoulder_scale_m(arm: ArmModel) -> float:
