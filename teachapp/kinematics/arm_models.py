@@ -23,7 +23,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from teachapp.errors import ModelError
 
-UR_JOINT_NAMES: tuple[str, ...] = (
+UR_JOINT_NAMES: tuple[str, str, str, str, str, str] = (
     "shoulder_pan_joint",
     "shoulder_lift_joint",
     "elbow_joint",
