@@ -1,8 +1,9 @@
 """Reference kinematics from the DH table in plain numpy (``CONTROL_SPEC.md`` §2, Eq. 1–3).
 
 These are the slow, obviously-correct forms: every DH frame, the Jacobian from Plücker lines and
-the geometric Jacobian. The control loop uses :mod:`teachapp.kinematics.arm_kinematics`
-(pinocchio); the tests cross-check the two.
+the geometric Jacobian. The control loop uses
+:class:`teachapp.kinematics.mobile_manipulator.ArmKinematics` (pinocchio); the tests
+cross-check the two.
 
 All results are in the arm base frame Σ_M (DH frame 0).
 """

@@ -28,7 +28,12 @@ from numpy.typing import NDArray
 from pydantic import BaseModel, ConfigDict, Field
 
 from teachapp.kinematics.arm_models import DEFAULT_MODEL, ArmModel, get_arm_model
-from teachapp.kinematics.singularity import shoulder_metric_m
+from teachapp.kinematics.singularity import (
+    SingularityMeasures,
+    SingularityName,
+    shoulder_metric_m,
+    shoulder_scale_m,
+)
 
 Array = NDArray[np.float64]
 
@@ -66,6 +71,8 @@ class RobotDescription(BaseModel):
 
     @classmethod
     def named(cls, model: str = DEFAULT_MODEL, **mount: object) -> RobotDescription:
+        """A named model (or model file, see ``get_arm_model``) with :class:`MountConfig` fields,
+        e.g. ``RobotDescription.named("ur10", mount_yaw_rad=0.5)``."""
         return cls(arm=get_arm_model(model), mount=MountConfig.model_validate(mount))
 
 
@@ -95,11 +102,13 @@ def T_base_arm(mount: MountConfig) -> pin.SE3:
 
 
 def T_flange_sensor(mount: MountConfig) -> pin.SE3:
+    """Σ_S in the flange frame: the sensor offset [m] and roll-pitch-yaw (R = Rz·Ry·Rx) [rad]."""
     r, p, y = mount.sensor_rpy_flange_rad
     return pin.SE3(pin.rpy.rpyToMatrix(r, p, y), np.array(mount.sensor_offset_flange_m))
 
 
 def T_flange_tcp(mount: MountConfig) -> pin.SE3:
+    """Σ_E (TCP) in the flange frame: the TCP offset [m], flange orientation."""
     return pin.SE3(np.eye(3), np.array(mount.tcp_offset_flange_m))
 
 
@@ -178,16 +187,16 @@ def q_mobile(base_pose_world: Array, q_arm_rad: Array) -> Array:
 class ArmState:
     """Kinematics of the arm at one configuration, every vector in Σ_B unless named otherwise.
 
-    Arrays are owned by the :class:`ArmKinematics` that produced them and are overwritten by its
-    next :meth:`ArmKinematics.update`; copy what you keep.
+    Every array is fresh (no view into pinocchio's data): a state stays valid after the next
+    :meth:`ArmKinematics.update`.
     """
 
     q_rad: Array
-    """Arm joint angles q1..q6 [rad]."""
+    """Arm joint angles q1..q6 [rad], shape (6,)."""
     p_ee_base_m: Array
     """EE point (TCP) position in Σ_B [m], shape (3,)."""
     R_base_ee: Array
-    """EE orientation in Σ_B, shape (3, 3)."""
+    """EE orientation in Σ_B (= flange orientation), shape (3, 3)."""
     p_ee_arm_m: Array
     """EE point relative to the arm base origin O_M, expressed in Σ_B [m], shape (3,)."""
     R_base_sensor: Array
@@ -207,11 +216,12 @@ class ArmState:
 
 
 class ArmKinematics:
-    """Fast arm kinematics in Σ_B for the control step (pinocchio, preallocated).
+    """Fast arm kinematics in Σ_B for the control step (pinocchio).
 
     One :meth:`update` runs ``computeJointJacobians`` (which includes forward kinematics),
     ``updateFramePlacements`` and one ``getFrameJacobian`` in the LOCAL_WORLD_ALIGNED frame of
-    the TCP, i.e. the Jacobian of the EE point expressed in Σ_B.
+    the TCP, i.e. the Jacobian of the EE point expressed in Σ_B, plus the closed-form distances
+    |sin q3|, |sin q5|, S. :meth:`measures` adds det J, √det(JJᵀ) and σ_min (an SVD).
     """
 
     def __init__(self, desc: RobotDescription) -> None:
@@ -224,36 +234,98 @@ class ArmKinematics:
         self.p56_id = self.model.getFrameId(dh_frame_name(5))
         self.flange_id = self.model.getFrameId(FRAME_FLANGE)
         self.o_m_base_m = np.array(desc.mount.anchor_base_m, dtype=float)
+        self._tcp_flange_m = np.array(desc.mount.tcp_offset_flange_m, dtype=float)
+        self._has_tcp_offset = bool(np.any(self._tcp_flange_m != 0.0))
         self._lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+        arm = desc.arm
+        self._a2, self._a3, self._d5 = arm.a2, arm.a3, arm.d5
+        self._shoulder_scale_m = shoulder_scale_m(arm)
 
     def update(self, q_rad: Array) -> ArmState:
-        """Kinematics at ``q_rad`` (shape (6,)) [rad]."""
+        """Kinematics at ``q_rad`` (shape (6,)) [rad]; about 5–7 µs (``teachapp bench``)."""
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q_rad)
         pin.updateFramePlacements(model, data)
         jac = pin.getFrameJacobian(model, data, self.tcp_id, self._lwa)
-        tcp = data.oMf[self.tcp_id]
-        sensor = data.oMf[self.sensor_id]
-        p_ee = tcp.translation
-        q2, q3, q4, q5 = q_rad[1], q_rad[2], q_rad[3], q_rad[4]
-        arm = self.arm
+        oMf = data.oMf
+        # `.homogeneous` is a fresh 4×4 array: one access per frame, no view into data.
+        H_tcp = oMf[self.tcp_id].homogeneous
+        H_sensor = oMf[self.sensor_id].homogeneous
+        p_ee = H_tcp[:3, 3]
+        q2, q3, q4, q5 = float(q_rad[1]), float(q_rad[2]), float(q_rad[3]), float(q_rad[4])
         return ArmState(
-            q_rad=q_rad,
+            q_rad=np.array(q_rad, dtype=float),
             p_ee_base_m=p_ee,
-            R_base_ee=tcp.rotation,
+            R_base_ee=H_tcp[:3, :3],
             p_ee_arm_m=p_ee - self.o_m_base_m,
-            R_base_sensor=sensor.rotation,
-            p_sensor_base_m=sensor.translation,
+            R_base_sensor=H_sensor[:3, :3],
+            p_sensor_base_m=H_sensor[:3, 3],
             jac_ee_base=jac,
-            p56_base_m=data.oMf[self.p56_id].translation,
+            p56_base_m=oMf[self.p56_id].homogeneous[:3, 3],
             elbow=abs(math.sin(q3)),
             wrist=abs(math.sin(q5)),
-            shoulder_m=arm.a2 * math.cos(q2)
-            + arm.a3 * math.cos(q2 + q3)
-            + arm.d5 * math.sin(q2 + q3 + q4),
+            shoulder_m=self._a2 * math.cos(q2)
+            + self._a3 * math.cos(q2 + q3)
+            + self._d5 * math.sin(q2 + q3 + q4),
+        )
+
+    def update_full(self, q_rad: Array) -> tuple[ArmState, SingularityMeasures]:
+        """:meth:`update` and :meth:`measures` in one go (flange Jacobian from pinocchio)."""
+        state = self.update(q_rad)
+        if self._has_tcp_offset:
+            jac = pin.getFrameJacobian(self.model, self.data, self.flange_id, self._lwa)
+        else:
+            jac = state.jac_ee_base
+        return state, self._measures(state, jac)
+
+    def jac_flange_base(self, state: ArmState) -> Array:
+        """Jacobian of the flange point in Σ_B (linear rows first) from ``state.jac_ee_base``.
+
+        v_flange = v_ee + ω × r with r = p_flange − p_ee = −R_base_ee · tcp_offset, so
+        J_v,flange = J_v,ee − [r]× J_ω. Equal to ``state.jac_ee_base`` without TCP offset.
+        """
+        jac = state.jac_ee_base
+        if not self._has_tcp_offset:
+            return jac
+        r_base_m = -(state.R_base_ee @ self._tcp_flange_m)
+        out = jac.copy()
+        out[:3] -= pin.skew(r_base_m) @ jac[3:]
+        return out
+
+    def measures(self, state: ArmState) -> SingularityMeasures:
+        """det J, manipulability, σ_min (SVD) and the nearest singularity at ``state``.
+
+        The numbers are those of the flange-point Jacobian (the CLI contract): det J and the
+        singular values do not change from Σ_B to Σ_M (a rotation), so they equal
+        :func:`~teachapp.kinematics.singularity.singularity_report`'s. det J is the closed
+        form a2·a3·sin q3·sin q5·S (Eq. 4, equal to the numeric determinant: tests);
+        manipulability √det(JJᵀ) is the product of the singular values.
+        """
+        return self._measures(state, self.jac_flange_base(state))
+
+    def _measures(self, state: ArmState, jac_flange: Array) -> SingularityMeasures:
+        sv = np.linalg.svd(jac_flange, compute_uv=False)
+        s3, s5 = math.sin(state.q_rad[2]), math.sin(state.q_rad[4])
+        elbow, wrist, shoulder = state.elbow, state.wrist, state.shoulder_m
+        shoulder_n = abs(shoulder) / self._shoulder_scale_m
+        if elbow <= wrist and elbow <= shoulder_n:
+            nearest: SingularityName = "elbow"
+        elif wrist <= shoulder_n:
+            nearest = "wrist"
+        else:
+            nearest = "shoulder"
+        return SingularityMeasures(
+            det_j=self._a2 * self._a3 * s3 * s5 * shoulder,
+            manipulability=float(sv.prod()),
+            sigma_min=float(sv[5]),
+            elbow=elbow,
+            wrist=wrist,
+            shoulder_m=shoulder,
+            nearest=nearest,
         )
 
     def shoulder_metric_m(self, q_rad: Array) -> float:
+        """S [m] at ``q_rad`` (see :func:`teachapp.kinematics.singularity.shoulder_metric_m`)."""
         return shoulder_metric_m(self.arm, q_rad)
 
 

@@ -64,6 +64,26 @@ def nearest_singularity(
     return min(scores, key=lambda k: scores[k])
 
 
+@dataclass(slots=True)
+class SingularityMeasures:
+    """The singularity numbers of one control tick (:meth:`ArmKinematics.measures`)."""
+
+    det_j: float
+    """det J of the flange-point Jacobian [m³]; sign as :func:`det_j_closed_form`."""
+    manipulability: float
+    """√det(J Jᵀ) = |det J| [m³]."""
+    sigma_min: float
+    """Smallest singular value of J [mixed units, m or 1]."""
+    elbow: float
+    """|sin q3| [-]."""
+    wrist: float
+    """|sin q5| [-]."""
+    shoulder_m: float
+    """S [m]."""
+    nearest: SingularityName
+    """Which singularity is nearest on the normalised scale (module docstring)."""
+
+
 @dataclass(frozen=True)
 class SingularityReport:
     """Every distance a user reads to see how close the arm is to a singularity.
