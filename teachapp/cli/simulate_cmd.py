@@ -1,9 +1,150 @@
-"""CLI commands of one area (registered by :mod:`teachapp.cli.main`)."""
+"""``teachapp simulate`` and ``teachapp plot``: the paper's experiments on the simulated CHIMERA.
+
+Example::
+
+    teachapp simulate straight-pull --out recordings/pull.mcap
+    teachapp simulate elbow --no-guards --out recordings/elbow-noguards.mcap
+    teachapp plot recordings/pull.mcap --out plots/
+
+``simulate`` runs one scripted demonstration (headless, or at wall-clock pace with
+``--realtime``), writes it as a recording and prints a one-line summary. ``plot`` draws the
+signals of the paper's Figures 5–8 and 10 from a recording as PNG files.
+"""
 
 from __future__ import annotations
 
+import sys
+from pathlib import Path
+from typing import TYPE_CHECKING
+
 import typer
+
+from teachapp.errors import InvalidInputError
+from teachapp.kinematics.arm_models import DEFAULT_MODEL, MODEL_NAMES
+
+if TYPE_CHECKING:
+    from teachapp.control.params import ControllerParams
+    from teachapp.kinematics.mobile_manipulator import RobotDescription
+
+_SCENARIO_HELP = "straight-pull, straight-push, curved-pull, elbow or wrist."
 
 
 def register(app: typer.Typer) -> None:
-    """Add this area's commands to ``app``."""
+    """Add ``simulate`` and ``plot`` to ``app``."""
+
+    @app.command("simulate")
+    def simulate(
+        scenario: str = typer.Argument(..., help=f"Scenario: {_SCENARIO_HELP}"),
+        out: Path | None = typer.Option(
+            None,
+            "--out",
+            help="Recording to write (FILE.mcap; never overwritten). "
+            "Default: recordings/SCENARIO.mcap (a fresh name if taken).",
+        ),
+        no_guards: bool = typer.Option(
+            False, "--no-guards", help="Turn the elbow and wrist guards off (Fig. 8b, 10b)."
+        ),
+        model: str = typer.Option(
+            DEFAULT_MODEL, "--model", help=f"Arm model: {', '.join(MODEL_NAMES)} or a file."
+        ),
+        params: Path | None = typer.Option(
+            None, "--params", help="Controller parameters (TOML); Table 1 defaults otherwise."
+        ),
+        realtime: bool = typer.Option(
+            False, "--realtime", help="Run at wall-clock pace (500 Hz) instead of headless."
+        ),
+    ) -> None:
+        """Run one scripted demonstration of the paper and record it.
+
+        Example: teachapp simulate straight-pull --out recordings/pull.mcap
+        """
+        from teachapp.control.params import ControllerParams, load_params
+        from teachapp.kinematics.mobile_manipulator import RobotDescription
+        from teachapp.recording.paths import safe_recording_path
+        from teachapp.recording.writer import DemoRecorder
+        from teachapp.scenarios.definitions import SCENARIO_NAMES, SCENARIOS
+        from teachapp.scenarios.runner import run_scenario, scenario_params
+
+        if scenario not in SCENARIOS:
+            raise InvalidInputError(
+                f"unknown scenario {scenario!r}; valid: {', '.join(SCENARIO_NAMES)}"
+            )
+        desc = RobotDescription.named(model)
+        base_params = load_params(params) if params is not None else ControllerParams()
+        run_params = scenario_params(base_params, guards=not no_guards)
+        suffix = "-noguards" if no_guards else ""
+        path = (
+            out if out is not None else safe_recording_path(Path("recordings"), scenario + suffix)
+        )
+        info = SCENARIOS[scenario]
+        _warn_if_start_outside_ring(desc, scenario, run_params)
+        recorder = DemoRecorder.create(
+            path,
+            description=desc,
+            params=run_params,
+            task=scenario,
+            note=f"simulated: {info.description} ({info.paper})",
+            metadata={
+                "scenario": scenario,
+                "guards": str(not no_guards),
+                "realtime": str(realtime),
+            },
+        )
+
+        def progress(t_s: float, duration_s: float) -> None:
+            sys.stderr.write(f"\r  t = {t_s:5.1f} / {duration_s:.1f} s")
+            sys.stderr.flush()
+
+        try:
+            result = run_scenario(
+                scenario,
+                guards=not no_guards,
+                params=run_params,
+                realtime=realtime,
+                sinks=[recorder],
+                progress=progress,
+                desc=desc,
+            )
+        finally:
+            sys.stderr.write("\n")
+            written = recorder.close()
+        typer.echo(result.summary())
+        if result.jitter is not None:
+            typer.echo(f"timing: {result.jitter.summary()}")
+        typer.echo(f"wrote {written}")
+
+    @app.command("plot")
+    def plot(
+        recording: Path = typer.Argument(..., help="A recording (FILE.mcap)."),
+        out: Path = typer.Option(Path("plots"), "--out", help="Directory for the PNG files."),
+    ) -> None:
+        """Draw the signals of the paper's Figures 5-8 and 10 from a recording.
+
+        Example: teachapp plot recordings/pull.mcap --out plots/
+        """
+        from teachapp.scenarios.plots import plot_recording
+
+        if not recording.is_file():
+            raise InvalidInputError(f"{recording} is not a file; give a recording (FILE.mcap)")
+        for path in plot_recording(recording, out):
+            typer.echo(f"wrote {path}")
+
+
+def _warn_if_start_outside_ring(
+    desc: RobotDescription, scenario: str, params: ControllerParams
+) -> None:
+    """Say so when the scripted start pose is not in UR-Mode for this arm (Table 1 is UR10's)."""
+    import math
+
+    from teachapp.kinematics.mobile_manipulator import ArmKinematics
+    from teachapp.scenarios.definitions import SCENARIOS
+
+    q0 = SCENARIOS[scenario].build(desc).q0_rad
+    u = ArmKinematics(desc).update(q0).p_ee_arm_m
+    r = math.hypot(float(u[0]), float(u[1]))
+    if not params.r_inner_m <= r <= params.r_outer_m:
+        sys.stderr.write(
+            f"note: on {desc.arm.name} the start pose has r = {r:.2f} m, outside the ring "
+            f"[{params.r_inner_m}, {params.r_outer_m}] m of Table 1 (made for the UR10); "
+            "pass --params with r_inner_m / r_outer_m that suit this arm\n"
+        )

@@ -1,0 +1,171 @@
+"""``teachapp bench controller``: the controller step and the simulator's real-time factor.
+
+Example::
+
+    teachapp bench controller
+    teachapp bench controller --quick
+
+Prints (never asserts):
+
+- the whole controller step (``Controller.step``: kinematics update, zones, guards, joint rates)
+  over random poses and wrenches: median and p99 [µs], against two baselines measured in the
+  same run: ``ArmKinematics.update`` alone and one ``np.linalg.solve`` of a 6×6;
+- one ControlLoop tick on the simulator (read, step, command, integrate, TickRecord);
+- the headless simulator's real-time factor at 500 Hz for the straight-pull scenario, without a
+  sink and with recording on (``DemoRecorder``, every tick, into a temporary directory).
+"""
+
+from __future__ import annotations
+
+import gc
+import math
+import os
+import tempfile
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from teachapp.control.params import ControllerParams
+from teachapp.control.step import Controller
+from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
+from teachapp.robot.sim import SimulatedChimera, start_pose_behind
+from teachapp.runtime.loop import ControlLoop
+
+
+def _stats_us(samples_ns: list[int]) -> tuple[float, float]:
+    a = np.array(samples_ns, dtype=float) * 1e-3
+    return float(np.median(a)), float(np.percentile(a, 99))
+
+
+def _time_calls(
+    fn: Callable[..., object],
+    args: list[tuple[object, ...]],
+    clock: Callable[[], int] = time.perf_counter_ns,
+) -> list[int]:
+    out = []
+    for a in args:
+        t0 = clock()
+        fn(*a)
+        out.append(clock() - t0)
+    return out
+
+
+def bench_step(n: int) -> None:
+    """Median/p99 of the whole step vs kinematics alone and one 6×6 solve."""
+    desc = RobotDescription.named("chimera-ur10")
+    controller = Controller(desc, ControllerParams())
+    kin = ArmKinematics(desc)
+    rng = np.random.default_rng(1)
+    q0 = start_pose_behind(desc)
+    poses = [q0 + rng.normal(0.0, 0.3, 6) for _ in range(n)]
+    wrenches = [np.concatenate((rng.normal(0, 20, 3), rng.normal(0, 1, 3))) for _ in range(n)]
+    jac = kin.update(q0).jac_ee_base.copy()
+    rhs = [rng.normal(0, 1, 6) for _ in range(n)]
+    for q, w in zip(poses[:200], wrenches[:200], strict=True):  # warm up
+        controller.step(q, w)
+    gc.disable()
+    try:
+        step = _time_calls(controller.step, list(zip(poses, wrenches, strict=True)))
+        step_cpu = _time_calls(
+            controller.step, list(zip(poses, wrenches, strict=True)), time.thread_time_ns
+        )
+        kin_only = _time_calls(kin.update, [(q,) for q in poses])
+        solve = _time_calls(np.linalg.solve, [(jac, b) for b in rhs])
+    finally:
+        gc.enable()
+    s_med, s_p99 = _stats_us(step)
+    c_med, c_p99 = _stats_us(step_cpu)
+    k_med, k_p99 = _stats_us(kin_only)
+    l_med, l_p99 = _stats_us(solve)
+    print(f"controller step (kinematics + step), {n} calls:")
+    print(f"  whole step           median {s_med:7.1f} µs   p99 {s_p99:7.1f} µs   (wall clock)")
+    print(
+        f"  whole step, CPU time median {c_med:7.1f} µs   p99 {c_p99:7.1f} µs   "
+        "(thread CPU clock: time this thread was preempted does not count)"
+    )
+    print(f"  baseline kinematics  median {k_med:7.1f} µs   p99 {k_p99:7.1f} µs")
+    print(f"  baseline 6x6 solve   median {l_med:7.1f} µs   p99 {l_p99:7.1f} µs")
+    print(
+        f"  ratio step / kinematics {s_med / k_med:.1f}x; step / solve {s_med / l_med:.1f}x; "
+        f"step median = {s_med / 2000.0 * 100:.1f} % of a 2 ms UR e-series cycle"
+    )
+
+
+def _run_pull(record_dir: Path | None, seconds: float) -> tuple[float, float, str]:
+    """Headless straight-pull for ``seconds`` of simulated time; (sim s, wall s, note)."""
+    from teachapp.scenarios.definitions import SCENARIOS
+
+    desc = RobotDescription.named("chimera-ur10")
+    setup = SCENARIOS["straight-pull"].build(desc)
+    sim = SimulatedChimera(desc, q0_rad=setup.q0_rad)
+    sim.set_operator(setup.operator)
+    params = ControllerParams()
+    sinks: list[object] = []
+    recorder = None
+    note = "no sink"
+    if record_dir is not None:
+        try:
+            from teachapp.recording.writer import DemoRecorder
+        except ModuleNotFoundError:
+            return math.nan, math.nan, "DemoRecorder not available"
+        recorder = DemoRecorder.create(
+            record_dir / "bench.mcap", description=desc, params=params, task="bench"
+        )
+        sinks.append(recorder)
+        note = "DemoRecorder, every tick"
+    loop = ControlLoop(desc, params, sim, sinks=sinks)  # type: ignore[arg-type]
+    loop.start()
+    n = round(seconds / sim.period_s)
+    t0 = time.perf_counter()
+    for _ in range(n):
+        loop.tick()
+    if recorder is not None:
+        recorder.close()  # the writer thread's backlog belongs to the cost
+    wall = time.perf_counter() - t0
+    loop.close()
+    return n * sim.period_s, wall, note
+
+
+def bench_tick(n: int) -> None:
+    """One ControlLoop tick on the simulator, no sink."""
+    desc = RobotDescription.named("chimera-ur10")
+    from teachapp.scenarios.definitions import SCENARIOS
+
+    setup = SCENARIOS["straight-pull"].build(desc)
+    sim = SimulatedChimera(desc, q0_rad=setup.q0_rad)
+    sim.set_operator(setup.operator)
+    loop = ControlLoop(desc, ControllerParams(), sim)
+    loop.start()
+    clock = time.perf_counter_ns
+    samples = []
+    gc.disable()
+    try:
+        for _ in range(n):
+            t0 = clock()
+            loop.tick()
+            samples.append(clock() - t0)
+    finally:
+        gc.enable()
+    med, p99 = _stats_us(samples)
+    print(f"control-loop tick on the simulator (read, step, command, integrate, record), {n}:")
+    print(f"  median {med:7.1f} µs   p99 {p99:7.1f} µs")
+
+
+def run(quick: bool) -> None:
+    """Print the controller and simulator figures."""
+    load1, _, _ = os.getloadavg()
+    print(f"load average (1 min) at start: {load1:.2f} on {os.cpu_count()} cores")
+    bench_step(2_000 if quick else 20_000)
+    bench_tick(1_000 if quick else 5_000)
+    seconds = 2.0 if quick else 10.0
+    print(f"headless simulation at 500 Hz, straight-pull, {seconds:g} s simulated:")
+    sim_s, wall, note = _run_pull(None, seconds)
+    print(f"  {note:26s} {sim_s / wall:6.1f}x real time ({wall:.2f} s wall)")
+    with tempfile.TemporaryDirectory() as tmp:
+        sim_s, wall, note = _run_pull(Path(tmp), seconds)
+    if math.isnan(wall):
+        print(f"  recording: {note}")
+    else:
+        print(f"  {note:26s} {sim_s / wall:6.1f}x real time ({wall:.2f} s wall, incl. close)")

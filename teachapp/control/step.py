@@ -1,0 +1,258 @@
+"""One step of the hand-guidance controller: a pure function of state, wrench and parameters.
+
+Usage::
+
+    from teachapp.control.step import Controller, controller_step
+    from teachapp.control.params import ControllerParams, ControllerGains
+
+    controller = Controller(desc, ControllerParams())        # owns an ArmKinematics
+    command, diag = controller.step(q_rad, wrench_sensor)    # kinematics + step, ~20 µs
+
+    # or, with your own kinematics:
+    gains = ControllerGains.from_params(params, desc)
+    command, diag = controller_step(kin.update(q_rad), wrench_sensor, gains)
+
+``command`` is a :class:`teachapp.robot.backend.RobotCommand` (arm q̇ [rad/s], base ẋ [m/s] and
+θ̇ [rad/s]); ``diag`` a :class:`StepDiagnostics` (mode, r, β, f_r, F_mir, τ_mir, every feedback
+wrench, which guard is active, singularity measures). No I/O, no clock, no globals.
+
+Data flow of one step (every vector in Σ_B, wrenches linear first, torque about the EE point)::
+
+    wrench_sensor ─(R_BS, moment shift S→E)─▶ w_ext
+    p_E − O_M ─▶ zone: mode, r, β ─┬─▶ spring w̃_s (Eq. 10)
+                                   └─▶ projection F_mir, τ_mir (Eq. 7, corrected) ─▶ ẋ, θ̇
+    q3 ─▶ elbow guard w̃_q3 (Eq. 11–12, corrected)      q5 ─▶ wrist guard w̃_q5 (Eq. 13–21, corr.)
+    w̃_fb = w̃_s + w̃_q3 + w̃_q5 (Eq. 9)
+    ẋ_ur = B_ur⁻¹ (w_ext + w̃_fb) − ẋ_c(θ̇) (Eq. 6, 8)  ─▶  q̇ = J⁻¹ ẋ_ur
+
+The departures from the printed paper are documented in the module of each part
+(:mod:`~teachapp.control.projection`, :mod:`~teachapp.control.guards`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+
+from teachapp.control.admittance import compensation_velocity, joint_rates
+from teachapp.control.guards import (
+    GUARD_PROFILES,
+    elbow_guard_force,
+    wrist_guard_torque,
+    wrist_guard_wrench,
+)
+from teachapp.control.params import ControllerGains, ControllerParams
+from teachapp.control.projection import project_to_base
+from teachapp.control.spring import spring_force
+from teachapp.control.zones import Mode, zone_of
+from teachapp.kinematics.mobile_manipulator import ArmKinematics, ArmState, RobotDescription
+from teachapp.robot.backend import RobotCommand
+
+Array = NDArray[np.float64]
+
+
+@dataclass(slots=True)
+class StepDiagnostics:
+    """Everything the step computed besides the command (for the recording and the view)."""
+
+    mode: Mode
+    """Zone mode: 'ur', 'pull' or 'push' (§3.1)."""
+    r_m: float
+    """Horizontal distance of the EE from the arm base [m]."""
+    beta_rad: float
+    """Angle of the EE about the arm base in Σ_B [rad]."""
+    f_radial_n: float
+    """Radial part f_r of the horizontal operator force [N]."""
+    f_mir_n: float
+    """Force projected to the base F_mir [N]."""
+    tau_mir_nm: float
+    """Torque projected to the base τ_mir [N·m]."""
+    wrench_ext_base: Array
+    """Operator wrench w_ext in Σ_B, torque about the EE point [N, N·m], (6,)."""
+    wrench_spring_base: Array
+    """Virtual spring w̃_s (Eq. 10) [N, N·m], (6,)."""
+    wrench_elbow_base: Array
+    """Elbow guard w̃_q3 (Eq. 11–12) [N, N·m], (6,)."""
+    wrench_wrist_base: Array
+    """Wrist guard w̃_q5 (Eq. 13–21) [N, N·m], (6,)."""
+    wrench_feedback_base: Array
+    """w̃_fb = w̃_s + w̃_q3 + w̃_q5 (Eq. 9) [N, N·m], (6,)."""
+    twist_ee_base: Array
+    """ẋ_ur, the commanded EE twist relative to the base (v [m/s], ω [rad/s]), (6,)."""
+    elbow_guard_active: bool
+    wrist_guard_active: bool
+    tau_wrist_nm: float
+    """Virtual joint-5 torque τ5 (Eq. 13, corrected) [N·m]."""
+    qd5_wrist_rad_s: float
+    """q̇5* that the wrist guard alone asks for [rad/s]."""
+    elbow: float
+    """|sin q3| [-]."""
+    wrist: float
+    """|sin q5| [-]."""
+    shoulder_m: float
+    """S [m]."""
+    det_j: float
+    """det J of the flange Jacobian (= det of the EE Jacobian in Σ_B) [m³]."""
+    jacobian_singular: bool
+    """J could not be inverted: q̇ = 0 was commanded (plain-inverse solver only)."""
+
+
+def wrench_sensor_to_base(kin: ArmState, wrench_sensor: Array) -> Array:
+    """The sensor reading (Σ_S, torque about the sensor origin) as w_ext in Σ_B about the EE.
+
+    f_B = R_BS f_S,    τ_E = R_BS τ_S + (p_S − p_E) × f_B
+    """
+    fb_tb = kin.R_base_sensor @ np.reshape(wrench_sensor, (2, 3)).T  # (3, 2): f_B | τ_S in Σ_B
+    fx, fy, fz = float(fb_tb[0, 0]), float(fb_tb[1, 0]), float(fb_tb[2, 0])
+    ps, pe = kin.p_sensor_base_m, kin.p_ee_base_m
+    dx, dy, dz = float(ps[0] - pe[0]), float(ps[1] - pe[1]), float(ps[2] - pe[2])
+    return np.array(
+        [
+            fx,
+            fy,
+            fz,
+            float(fb_tb[0, 1]) + dy * fz - dz * fy,
+            float(fb_tb[1, 1]) + dz * fx - dx * fz,
+            float(fb_tb[2, 1]) + dx * fy - dy * fx,
+        ]
+    )
+
+
+def controller_step(
+    kin: ArmState, wrench_sensor: Array, gains: ControllerGains
+) -> tuple[RobotCommand, StepDiagnostics]:
+    """One controller step (module docstring): arm joint rates and base velocity.
+
+    ``kin`` comes from :meth:`ArmKinematics.update` at the measured q; ``wrench_sensor`` is the
+    FT reading (force [N], torque [N·m]) in Σ_S about the sensor origin, shape (6,).
+    """
+    g = gains
+    q = kin.q_rad
+    w_ext = wrench_sensor_to_base(kin, wrench_sensor)
+    fx, fy = float(w_ext[0]), float(w_ext[1])
+    u = kin.p_ee_arm_m
+    ux, uy, uz = float(u[0]), float(u[1]), float(u[2])
+
+    # Zones (§3.1) and the trailer-hitch projection to the base (Eq. 7, corrected).
+    mode, r_m, beta = zone_of(ux, uy, g.r_inner_m, g.r_outer_m)
+    cb, sb = math.cos(beta), math.sin(beta)
+    f_r, f_mir, tau_mir = project_to_base(fx, fy, cb, sb, mode, g.anchor_x_m, g.anchor_y_m)
+    base_v = f_mir * g.inv_b_base_x  # [m/s]   Eq. 6, lower row
+    base_w = tau_mir * g.inv_b_base_theta  # [rad/s]
+
+    # Virtual spring (Eq. 10).
+    fsx, fsy = spring_force(mode, r_m, cb, sb, g.r_inner_m, g.r_outer_m, g.k_pull_n_m, g.k_push_n_m)
+
+    # Elbow guard (Eq. 11–12, corrected).
+    profile = GUARD_PROFILES[g.guard_profile]
+    if g.elbow_guard:
+        fex, fey, fez, elbow_on = elbow_guard_force(
+            float(q[2]), ux, uy, uz, g.t_elbow_rad, g.k_elbow_n_rad, profile
+        )
+    else:
+        fex = fey = fez = 0.0
+        elbow_on = False
+
+    # Wrist guard (Eq. 13–21, corrected).
+    jac = kin.jac_ee_base
+    if g.wrist_guard:
+        tau5, wrist_on = wrist_guard_torque(
+            float(q[4]), g.t_wrist_lo_rad, g.t_wrist_hi_rad, g.k_wrist_nm_rad, profile
+        )
+    else:
+        tau5, wrist_on = 0.0, False
+    if wrist_on:
+        w5 = wrist_guard_wrench(tau5, jac, g.b_v, g.b_w)
+    else:
+        w5 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+
+    # Total feedback (Eq. 9) and the EE twist (Eq. 6) with rotation compensation (Eq. 8).
+    fbx, fby, fbz = fsx + fex + w5[0], fsy + fey + w5[1], fez + w5[2]
+    wx, wy, wz = fx + fbx, fy + fby, float(w_ext[2]) + fbz
+    tx = float(w_ext[3]) + w5[3]
+    ty = float(w_ext[4]) + w5[4]
+    tz = float(w_ext[5]) + w5[5]
+    vx, vy = wx * g.inv_b_v[0], wy * g.inv_b_v[1]
+    omega_z = tz * g.inv_b_w[2]
+    if g.rotation_compensation and base_w != 0.0:
+        pe = kin.p_ee_base_m
+        vcx, vcy = compensation_velocity(base_w, float(pe[0]), float(pe[1]))
+        vx -= vcx
+        vy -= vcy
+        if g.orientation_compensation:
+            omega_z -= base_w
+    twist = np.array([vx, vy, wz * g.inv_b_v[2], tx * g.inv_b_w[0], ty * g.inv_b_w[1], omega_z])
+
+    # Joint rates: q̇ = J⁻¹ ẋ_ur (the paper) or DLS (explicit option).
+    qd, singular = joint_rates(jac, twist, g.use_dls, g.dls_damping_sq)
+
+    # Singularity measures (§2.2).
+    s3, s5 = math.sin(float(q[2])), math.sin(float(q[4]))
+    shoulder = kin.shoulder_m
+    if g.det_j_closed_form:
+        det_j = g.a2_m * g.a3_m * s3 * s5 * shoulder
+    else:
+        det_j = float(np.linalg.det(jac))
+
+    command = RobotCommand(qd_rad_s=qd, base_v_m_s=base_v, base_omega_rad_s=base_w)
+    # One allocation for the four feedback wrenches (rows are independent views).
+    wrenches = np.array(
+        [
+            [fsx, fsy, 0.0, 0.0, 0.0, 0.0],
+            [fex, fey, fez, 0.0, 0.0, 0.0],
+            w5[:6],
+            [fbx, fby, fbz, w5[3], w5[4], w5[5]],
+        ]
+    )
+    diag = StepDiagnostics(
+        mode=mode,
+        r_m=r_m,
+        beta_rad=beta,
+        f_radial_n=f_r,
+        f_mir_n=f_mir,
+        tau_mir_nm=tau_mir,
+        wrench_ext_base=w_ext,
+        wrench_spring_base=wrenches[0],
+        wrench_elbow_base=wrenches[1],
+        wrench_wrist_base=wrenches[2],
+        wrench_feedback_base=wrenches[3],
+        twist_ee_base=twist,
+        elbow_guard_active=elbow_on,
+        wrist_guard_active=wrist_on,
+        tau_wrist_nm=tau5,
+        qd5_wrist_rad_s=w5[6],
+        elbow=abs(s3),
+        wrist=abs(s5),
+        shoulder_m=shoulder,
+        det_j=det_j,
+        jacobian_singular=singular,
+    )
+    return command, diag
+
+
+class Controller:
+    """The controller with its own kinematics: ``step(q, wrench_sensor)`` does both.
+
+    Not thread-safe (one :class:`ArmKinematics` workspace); one per control thread.
+    """
+
+    def __init__(self, desc: RobotDescription, params: ControllerParams) -> None:
+        self.desc = desc
+        self.kinematics = ArmKinematics(desc)
+        self.params = params
+        self.gains = ControllerGains.from_params(params, desc)
+        self.last_state: ArmState | None = None
+
+    def set_params(self, params: ControllerParams) -> None:
+        """Use new (validated) parameters from the next step on."""
+        self.params = params
+        self.gains = ControllerGains.from_params(params, self.desc)
+
+    def step(self, q_rad: Array, wrench_sensor: Array) -> tuple[RobotCommand, StepDiagnostics]:
+        """Kinematics at ``q_rad`` [rad] then :func:`controller_step`."""
+        kin = self.kinematics.update(q_rad)
+        self.last_state = kin
+        return controller_step(kin, wrench_sensor, self.gains)

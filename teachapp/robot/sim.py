@@ -1,0 +1,334 @@
+"""The simulated CHIMERA: a UR arm on a differential-drive base, integrated at a fixed rate.
+
+Usage::
+
+    from teachapp.robot.sim import SimulatedChimera, start_pose_behind
+    from teachapp.robot.operator import SpringHand
+
+    desc = RobotDescription.named("chimera-ur10")
+    sim = SimulatedChimera(desc, q0_rad=start_pose_behind(desc))   # 500 Hz by default
+    sim.set_operator(SpringHand())          # the operator's hand (see teachapp.robot.operator)
+    sim.connect()
+    state = sim.read_state()                # FT reading in Σ_S about the sensor origin
+    applied = sim.send_command(command)     # applies limits, integrates ONE period
+    if state.protective_stop: sim.reset_protective_stop()
+
+One :meth:`send_command` holds the command for one period (like a UR ``speedj`` cycle) and
+advances the simulated clock by ``period_s``; the next :meth:`read_state` is the state at the
+end of that period. A real backend has the same calls; only its clock runs by itself.
+
+Behaviour a user notices, like the real controllers:
+
+- UR joint speed limits (:attr:`ArmModel.qd_max_rad_s`): a commanded joint speed over its limit
+  raises a **protective stop** (motion halts, the command is not applied).
+- A pose at a singularity (|sin q3|, |sin q5| or |S| below :class:`SimConfig` thresholds while
+  approaching it) raises a protective stop too. So does a non-finite command.
+- A protective stop latches: every command is ignored (applied = zero) until
+  :meth:`reset_protective_stop`. ``RobotState.protective_stop`` / ``stop_reason`` report it.
+- Joint position limits: a joint stops at its limit (the applied speed is cut so it never
+  passes it).
+- The base (MiR-like) clamps its speed to ``base_v_max_m_s`` and turn rate to
+  ``base_omega_max_rad_s``.
+- The FT sensor reports the operator's wrench at the EE in the sensor frame Σ_S, torque about
+  the sensor origin, one sample per period with an increasing sequence number.
+
+Integration per period dt: q ← q + q̇ dt; the unicycle base exactly along its arc::
+
+    ẋ_W = v cos θ,  ẏ_W = v sin θ,  θ̇ = ω   (v, ω constant over dt)
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from teachapp.errors import InvalidInputError, RobotError
+from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
+from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
+from teachapp.robot.operator import NoHand, OperatorModel
+
+Array = NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class SimConfig:
+    """Limits and sensor model of the simulator."""
+
+    rate_hz: float = 500.0
+    """Control / integration rate [Hz] (UR e-series: 500)."""
+    elbow_stop: float = 0.01
+    """Protective stop when |sin q3| falls below this while decreasing [-]."""
+    wrist_stop: float = 0.01
+    """Protective stop when |sin q5| falls below this while decreasing [-]."""
+    shoulder_stop_m: float = 0.005
+    """Protective stop when |S| falls below this while decreasing [m]."""
+    base_v_max_m_s: float = 1.1
+    """Base forward speed limit [m/s] (MiR200: 1.1 m/s)."""
+    base_omega_max_rad_s: float = 1.0
+    """Base turn-rate limit [rad/s]."""
+    sensor_noise_n: float = 0.0
+    """Standard deviation of the FT force noise [N] (torque: a tenth of it, in N·m)."""
+    sensor_bias_sensor: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    """Constant FT bias in Σ_S [N, N·m]."""
+    seed: int = 0
+    """Seed of the sensor noise."""
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.rate_hz) and 1.0 <= self.rate_hz <= 10_000.0):
+            raise InvalidInputError(f"rate_hz must be in [1, 10000] Hz, got {self.rate_hz}")
+
+
+def start_pose_behind(
+    desc: RobotDescription,
+    q2_rad: float = -1.9,
+    q3_rad: float = 1.9,
+    q4_rad: float = -1.57,
+    q5_rad: float = -1.57,
+    q6_rad: float = 0.0,
+) -> Array:
+    """q with q1 chosen so the EE sits on the base's x axis behind the arm base (β = π).
+
+    The default is the start pose of ``CONTROL_SPEC.md`` §4: (q1, −1.9, 1.9, −1.57, −1.57, 0),
+    r ≈ 0.52 m on chimera-ur10 (UR-Mode).
+    """
+    kin = ArmKinematics(desc)
+    q = np.array([0.0, q2_rad, q3_rad, q4_rad, q5_rad, q6_rad])
+    for _ in range(3):  # q1 rotates the EE about the vertical axis 1 (mount yaw included)
+        u = kin.update(q).p_ee_arm_m
+        q[0] = math.remainder(q[0] + math.pi - math.atan2(u[1], u[0]), 2.0 * math.pi)
+    return q
+
+
+class SimulatedChimera(RobotBackend):
+    """A :class:`RobotBackend` that integrates the arm and the base (module docstring)."""
+
+    def __init__(
+        self,
+        desc: RobotDescription,
+        *,
+        q0_rad: Array | None = None,
+        base_pose0_world: Array | None = None,
+        config: SimConfig | None = None,
+        operator: OperatorModel | None = None,
+    ) -> None:
+        self.desc = desc
+        self.config = config or SimConfig()
+        self._dt_s = 1.0 / self.config.rate_hz
+        self._dt_ns = round(1e9 / self.config.rate_hz)
+        self._kin = ArmKinematics(desc)  # the sim's own workspace (not the controller's)
+        self._model, self._data = self._kin.model, self._kin.data
+        self._tcp_id, self._sensor_id = self._kin.tcp_id, self._kin.sensor_id
+        self._q_min = np.array(desc.arm.q_min_rad)
+        self._q_max = np.array(desc.arm.q_max_rad)
+        self._q_min_list = [float(v) for v in desc.arm.q_min_rad]
+        self._q_max_list = [float(v) for v in desc.arm.q_max_rad]
+        self._qd_max_list = [float(v) for v in desc.arm.qd_max_rad_s]
+        self._rng = np.random.default_rng(self.config.seed)
+        self._bias = np.array(self.config.sensor_bias_sensor, dtype=float)
+        self.operator: OperatorModel = operator or NoHand()
+        self._connected = False
+        q0 = start_pose_behind(desc) if q0_rad is None else q0_rad
+        self.reset(q0, base_pose0_world)
+
+    # --- set-up -------------------------------------------------------------------------------
+    def reset(self, q_rad: Array, base_pose_world: Array | None = None) -> None:
+        """Put the robot at ``q_rad`` [rad] and base pose (x, y, θ) [m, m, rad], at rest, t = 0."""
+        q = np.array(q_rad, dtype=float).reshape(6)
+        if not np.all(np.isfinite(q)):
+            raise InvalidInputError("q_rad must be six finite joint angles [rad]")
+        if np.any(q < self._q_min) or np.any(q > self._q_max):
+            raise InvalidInputError("q_rad is outside the joint position limits of the arm model")
+        self._q = q
+        self._q_list = q.tolist()
+        self._qd = np.zeros(6)
+        pose = np.zeros(3) if base_pose_world is None else np.array(base_pose_world, dtype=float)
+        self._base = pose.reshape(3)
+        self._base_twist = np.zeros(2)
+        self._t_ns = 0
+        self._stop = False
+        self._stop_reason = ""
+        self._seq = 0
+        self._metrics = self._singularity_metrics()
+        self._sample_sensor()
+
+    def set_operator(self, operator: OperatorModel | None) -> None:
+        """Who applies the wrench at the EE (None: nobody); the sensor reads it from the next
+        period on. Safe to call from another thread (one attribute assignment)."""
+        self.operator = operator or NoHand()
+
+    @property
+    def t_s(self) -> float:
+        """Simulated time [s]."""
+        return self._t_ns * 1e-9
+
+    # --- RobotBackend -------------------------------------------------------------------------
+    def connect(self) -> None:
+        self._connected = True
+
+    def disconnect(self) -> None:
+        self._connected = False
+
+    @property
+    def period_s(self) -> float:
+        return self._dt_s
+
+    def read_state(self) -> RobotState:
+        self._require_connected()
+        return RobotState(
+            t_ns=self._t_ns,
+            q_rad=self._q.copy(),
+            qd_rad_s=self._qd.copy(),
+            base_pose_world=self._base.copy(),
+            base_twist_base=self._base_twist.copy(),
+            wrench_sensor=self._wrench_sensor.copy(),
+            wrench_seq=self._seq,
+            protective_stop=self._stop,
+            stop_reason=self._stop_reason,
+        )
+
+    def send_command(self, command: RobotCommand) -> RobotCommand:
+        self._require_connected()
+        qd_list = [float(v) for v in np.asarray(command.qd_rad_s, dtype=float).reshape(6)]
+        v, w = float(command.base_v_m_s), float(command.base_omega_rad_s)
+        if not self._stop:
+            if not math.isfinite(sum(qd_list) + v + w):  # NaN/inf anywhere poisons the sum
+                self._raise_stop("non-finite velocity command")
+            else:
+                worst, k = max(
+                    (abs(x) / m, i)
+                    for i, (x, m) in enumerate(zip(qd_list, self._qd_max_list, strict=True))
+                )
+                if worst > 1.0:
+                    self._raise_stop(
+                        f"joint {k + 1} speed {abs(qd_list[k]):.2f} rad/s over its limit "
+                        f"{self._qd_max_list[k]:.2f} rad/s"
+                    )
+        if self._stop:
+            applied = RobotCommand.zero()
+        else:
+            dt = self._dt_s
+            # Joint position limits: never pass a limit.
+            q = self._q_list
+            for i in range(6):
+                q_next = q[i] + qd_list[i] * dt
+                if q_next > self._q_max_list[i]:
+                    qd_list[i] = (self._q_max_list[i] - q[i]) / dt
+                elif q_next < self._q_min_list[i]:
+                    qd_list[i] = (self._q_min_list[i] - q[i]) / dt
+            cfg = self.config
+            v = min(max(v, -cfg.base_v_max_m_s), cfg.base_v_max_m_s)
+            w = min(max(w, -cfg.base_omega_max_rad_s), cfg.base_omega_max_rad_s)
+            applied = RobotCommand(qd_rad_s=np.array(qd_list), base_v_m_s=v, base_omega_rad_s=w)
+        self._integrate(applied)
+        return applied
+
+    def stop(self) -> None:
+        """Operator stop: arm and base at rest now; the next command moves them again."""
+        self._qd = np.zeros(6)
+        self._base_twist = np.zeros(2)
+
+    def reset_protective_stop(self) -> None:
+        self._stop = False
+        self._stop_reason = ""
+
+    # --- simulation ---------------------------------------------------------------------------
+    def tcp_pose_world(self) -> tuple[Array, Array]:
+        """(p_tcp [m], R_world_tcp) in Σ_W at the current state."""
+        return self._p_tcp_world.copy(), self._R_world_tcp.copy()
+
+    def _require_connected(self) -> None:
+        if not self._connected:
+            raise RobotError("the simulated robot is not connected; call connect() first")
+
+    def _raise_stop(self, reason: str) -> None:
+        self._stop = True
+        self._stop_reason = reason
+
+    def _integrate(self, applied: RobotCommand) -> None:
+        dt = self._dt_s
+        self._qd = applied.qd_rad_s
+        self._q = self._q + self._qd * dt
+        self._q_list = self._q.tolist()
+        v, w = applied.base_v_m_s, applied.base_omega_rad_s
+        x, y, th = float(self._base[0]), float(self._base[1]), float(self._base[2])
+        if abs(w) > 1e-9:
+            th1 = th + w * dt
+            x += v / w * (math.sin(th1) - math.sin(th))
+            y -= v / w * (math.cos(th1) - math.cos(th))
+        else:
+            th1 = th + w * dt
+            x += v * dt * math.cos(th + 0.5 * w * dt)
+            y += v * dt * math.sin(th + 0.5 * w * dt)
+        self._base = np.array([x, y, th1])
+        self._base_twist = np.array([v, w])
+        self._t_ns += self._dt_ns
+        # Singularity watch: stop when a measure falls below its threshold while approaching.
+        metrics = self._singularity_metrics()
+        if not self._stop:
+            cfg = self.config
+            limits = (cfg.elbow_stop, cfg.wrist_stop, cfg.shoulder_stop_m)
+            names = ("elbow (|sin q3|)", "wrist (|sin q5|)", "shoulder (|S| [m])")
+            for name, now, before, lim in zip(names, metrics, self._metrics, limits, strict=True):
+                if now < lim and now < before:
+                    self._raise_stop(f"singularity: {name} = {now:.4f} below {lim}")
+                    self._qd = np.zeros(6)
+                    self._base_twist = np.zeros(2)
+                    break
+        self._metrics = metrics
+        self._sample_sensor()
+
+    def _singularity_metrics(self) -> tuple[float, float, float]:
+        q = self._q
+        arm = self.desc.arm
+        s = (
+            arm.a2 * math.cos(q[1])
+            + arm.a3 * math.cos(q[1] + q[2])
+            + arm.d5 * math.sin(q[1] + q[2] + q[3])
+        )
+        return abs(math.sin(q[2])), abs(math.sin(q[4])), abs(s)
+
+    def _sample_sensor(self) -> None:
+        """The operator's wrench at the EE as the FT sensor reports it (Σ_S, about its origin).
+
+        f_B = R_WBᵀ f_W,  τ_B = R_WBᵀ τ_W (about the EE)
+        f_S = R_BSᵀ f_B,  τ_S = R_BSᵀ (τ_B + (p_E − p_S) × f_B)
+        """
+        pin.framesForwardKinematics(self._model, self._data, self._q)
+        tcp = self._data.oMf[self._tcp_id]
+        sensor = self._data.oMf[self._sensor_id]
+        x_b, y_b, th = self._base.tolist()
+        c, s = math.cos(th), math.sin(th)
+        R_wb = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+        pe = tcp.translation
+        ex, ey, ez = float(pe[0]), float(pe[1]), float(pe[2])
+        self._p_tcp_world = np.array([x_b + c * ex - s * ey, y_b + s * ex + c * ey, ez])
+        self._R_world_tcp = R_wb @ tcp.rotation
+        w_world = np.asarray(
+            self.operator.wrench_world(self.t_s, self._p_tcp_world, self._R_world_tcp),
+            dtype=float,
+        )
+        wx, wy, wz, tx, ty, tz = w_world.tolist()
+        # Into Σ_B (rotation about z by −θ), then the moment about the sensor origin:
+        # τ_S = τ_E + (p_E − p_S) × f.
+        fx, fy = c * wx + s * wy, -s * wx + c * wy
+        taux, tauy = c * tx + s * ty, -s * tx + c * ty
+        ps = sensor.translation
+        dx, dy, dz = ex - float(ps[0]), ey - float(ps[1]), ez - float(ps[2])
+        f_tau_base = np.array(
+            [
+                [fx, taux + dy * wz - dz * fy],
+                [fy, tauy + dz * fx - dx * wz],
+                [wz, tz + dx * fy - dy * fx],
+            ]
+        )
+        in_sensor = sensor.rotation.T @ f_tau_base  # (3, 2): f_S | τ_S
+        wrench = in_sensor.T.reshape(6) + self._bias
+        if self.config.sensor_noise_n > 0.0:
+            sigma = self.config.sensor_noise_n
+            wrench += self._rng.normal(0.0, 1.0, 6) * np.array([sigma] * 3 + [0.1 * sigma] * 3)
+        self._wrench_sensor = wrench
+        self._seq += 1

@@ -1,0 +1,318 @@
+"""The control loop: one tick reads the robot, runs the pure controller step and commands it.
+
+Usage::
+
+    from teachapp.runtime.loop import ControlLoop
+
+    loop = ControlLoop(desc, ControllerParams(), backend, sinks=[recorder], supervisor=None)
+    loop.start()                       # backend.connect()
+    for _ in range(500):               # 1 s at 500 Hz (a simulator advances one period per tick)
+        tick = loop.tick()             # a complete TickRecord, also handed to every sink
+    loop.mark_waypoint("above bin")    # WaypointRecord, to every sink
+    loop.remove_last_waypoint()        # an event; history is never erased
+    loop.close()                       # backend.disconnect()
+
+For wall-clock pacing on a thread use :class:`teachapp.runtime.realtime.RealtimeRunner`.
+:class:`ControlLoop` itself is not thread-safe: call it from one thread (the runner's).
+
+One tick::
+
+    backend.read_state() ─▶ supervisor.check_input (optional: bias, dead band, NaN/stale)
+        ─▶ ArmKinematics.update(q) ─▶ controller_step ─▶ supervisor.limit_command (optional)
+        ─▶ backend.send_command ─▶ TickRecord + EventRecords ─▶ every sink
+
+Events (``EventRecord.kind``): ``mode`` (zone changes), ``guard`` (a guard engages/releases),
+``protective_stop`` (raised / reset), ``singular`` (J not invertible), ``halt``, ``params``,
+``waypoint``, ``waypoint_removed``; plus the supervisor's own events (``fault``, ``bias``, …),
+passed through. ``TickRecord.fault`` carries the supervisor's verdict.
+
+With ``supervisor=None`` the input is not filtered. When the supervisor rejects an input
+(``ok = False``) or the loop is halted, the command is zero (the robot holds still).
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from teachapp.control.params import ControllerParams
+from teachapp.control.step import Controller, StepDiagnostics, controller_step
+from teachapp.kinematics.mobile_manipulator import ArmState, RobotDescription
+from teachapp.recording.records import EventLevel, EventRecord, TickRecord, TickSink, WaypointRecord
+from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
+
+if TYPE_CHECKING:  # the safety package may not exist yet; only its API is used
+    from teachapp.safety.supervisor import SafetySupervisor
+
+Array = NDArray[np.float64]
+
+_GUARDS = (("elbow", "elbow_guard_active"), ("wrist", "wrist_guard_active"))
+
+
+class ControlLoop:
+    """Wires a backend, the controller, an optional safety supervisor and sinks (module doc)."""
+
+    def __init__(
+        self,
+        desc: RobotDescription,
+        params: ControllerParams,
+        backend: RobotBackend,
+        *,
+        sinks: Iterable[TickSink] = (),
+        supervisor: SafetySupervisor | Any | None = None,
+    ) -> None:
+        self.desc = desc
+        self.backend = backend
+        self.controller = Controller(desc, params)
+        self.supervisor = supervisor
+        self._sinks: list[TickSink] = list(sinks)
+        self.recent_events: deque[EventRecord] = deque(maxlen=200)
+        """The last events (for a view that joins late)."""
+        self.waypoints: list[WaypointRecord] = []
+        """Waypoints marked and not removed, in order."""
+        self._n_marked = 0
+        self._halted = False
+        self._last_state: RobotState | None = None
+        self._last_tick: TickRecord | None = None
+        self._prev_mode: str | None = None
+        self._prev_guards = {"elbow": False, "wrist": False}
+        self._prev_stop = False
+        self._prev_singular = False
+        self._R_base_arm = _rot_z(desc.mount.mount_yaw_rad)
+        self._o_m_base = np.array(desc.mount.anchor_base_m, dtype=float)
+
+    # --- set-up -------------------------------------------------------------------------------
+    @property
+    def params(self) -> ControllerParams:
+        return self.controller.params
+
+    @property
+    def halted(self) -> bool:
+        return self._halted
+
+    @property
+    def last_tick(self) -> TickRecord | None:
+        """The most recent TickRecord (None before the first tick)."""
+        return self._last_tick
+
+    def start(self) -> None:
+        """Connect the backend."""
+        self.backend.connect()
+
+    def close(self) -> None:
+        """Stop and disconnect the backend (idempotent)."""
+        try:
+            self.backend.stop()
+        finally:
+            self.backend.disconnect()
+
+    def add_sink(self, sink: TickSink) -> None:
+        self._sinks.append(sink)
+
+    def remove_sink(self, sink: TickSink) -> None:
+        """Remove ``sink`` if present."""
+        if sink in self._sinks:
+            self._sinks.remove(sink)
+
+    def set_params(self, params: ControllerParams) -> None:
+        """New controller parameters from the next tick on (an event)."""
+        self.controller.set_params(params)
+        self._emit(EventLevel.INFO, "params", "controller parameters changed")
+
+    def halt(self) -> None:
+        """Operator stop: command zero from now on until :meth:`resume` (an event)."""
+        self._halted = True
+        self.backend.stop()
+        self._emit(EventLevel.WARN, "halt", "halted by the operator")
+
+    def resume(self) -> None:
+        """Undo :meth:`halt`."""
+        if self._halted:
+            self._halted = False
+            self._emit(EventLevel.INFO, "halt", "resumed")
+
+    def reset_protective_stop(self) -> None:
+        """Clear the backend's protective stop (and the supervisor's latched faults)."""
+        self.backend.reset_protective_stop()
+        if self.supervisor is not None and hasattr(self.supervisor, "reset"):
+            self.supervisor.reset()
+
+    # --- the tick -----------------------------------------------------------------------------
+    def tick(self) -> TickRecord:
+        """One control tick (module docstring); returns the TickRecord it gave every sink."""
+        state = self.backend.read_state()
+        t_ns = state.t_ns
+        wrench = state.wrench_sensor
+        fault = ""
+        ok = True
+        sup = self.supervisor
+        if sup is not None:
+            verdict = sup.check_input(state, t_ns)
+            for event in verdict.events:
+                self._emit_record(event)
+            ok = bool(verdict.ok)
+            fault = str(verdict.fault)
+            wrench = verdict.wrench_sensor if ok else np.zeros(6)
+
+        kin = self.controller.kinematics.update(state.q_rad)
+        command, diag = controller_step(kin, wrench, self.controller.gains)
+        qd_cmd = command.qd_rad_s  # what the controller asked for (recorded as qd_cmd_rad_s)
+        if not ok or self._halted or state.protective_stop:
+            command = RobotCommand.zero()
+        if sup is not None:
+            command = sup.limit_command(command, state)
+        applied = self.backend.send_command(command)
+
+        record = self._record(state, kin, diag, qd_cmd, applied, fault)
+        self._events(state, diag)
+        self._last_state = state
+        self._last_tick = record
+        for sink in self._sinks:
+            sink.log_tick(record)
+        return record
+
+    def _record(
+        self,
+        state: RobotState,
+        kin: ArmState,
+        diag: StepDiagnostics,
+        qd_cmd: Array,
+        applied: RobotCommand,
+        fault: str,
+    ) -> TickRecord:
+        x, y, th = (float(v) for v in state.base_pose_world)
+        c, s = math.cos(th), math.sin(th)
+        ex, ey, ez = kin.p_ee_base_m.tolist()
+        p_world = np.array([x + c * ex - s * ey, y + s * ex + c * ey, ez])
+        # q_world = q_z(θ) ⊗ q_base_ee, quaternion (x, y, z, w).
+        xb, yb, zb, wb = pin.Quaternion(kin.R_base_ee).coeffs().tolist()
+        cz, sz = math.cos(0.5 * th), math.sin(0.5 * th)
+        quat_xyzw = np.array(
+            [cz * xb - sz * yb, cz * yb + sz * xb, cz * zb + sz * wb, cz * wb - sz * zb]
+        )
+        return TickRecord(
+            t_ns=state.t_ns,
+            q_rad=np.array(state.q_rad, dtype=float),  # copies: a backend may reuse buffers
+            qd_rad_s=np.array(applied.qd_rad_s, dtype=float),
+            qd_cmd_rad_s=np.array(qd_cmd, dtype=float),
+            base_pose_world=np.array(state.base_pose_world, dtype=float),
+            base_twist_base=np.array([applied.base_v_m_s, applied.base_omega_rad_s]),
+            tcp_position_world_m=p_world,
+            tcp_quat_world_xyzw=quat_xyzw,
+            wrench_ext_base=diag.wrench_ext_base,
+            wrench_feedback_base=diag.wrench_feedback_base,
+            wrench_spring_base=diag.wrench_spring_base,
+            wrench_elbow_base=diag.wrench_elbow_base,
+            wrench_wrist_base=diag.wrench_wrist_base,
+            wrench_shoulder_base=np.zeros(6),
+            mode=diag.mode,
+            r_m=diag.r_m,
+            beta_rad=diag.beta_rad,
+            f_radial_n=diag.f_radial_n,
+            f_mir_n=diag.f_mir_n,
+            tau_mir_nm=diag.tau_mir_nm,
+            elbow_guard_active=diag.elbow_guard_active,
+            wrist_guard_active=diag.wrist_guard_active,
+            shoulder_guard_active=False,
+            elbow=diag.elbow,
+            wrist=diag.wrist,
+            shoulder_m=diag.shoulder_m,
+            det_j=diag.det_j,
+            protective_stop=state.protective_stop,
+            fault=fault,
+        )
+
+    def _events(self, state: RobotState, diag: StepDiagnostics) -> None:
+        if diag.mode != self._prev_mode:
+            before = self._prev_mode or "start"
+            self._emit(
+                EventLevel.INFO,
+                "mode",
+                f"mode {before} -> {diag.mode} (r = {diag.r_m:.3f} m)",
+                t_ns=state.t_ns,
+            )
+            self._prev_mode = diag.mode
+        for name, attr in _GUARDS:
+            active = bool(getattr(diag, attr))
+            if active != self._prev_guards[name]:
+                joint = "q3" if name == "elbow" else "q5"
+                k = 2 if name == "elbow" else 4
+                verb = "engaged" if active else "released"
+                self._emit(
+                    EventLevel.INFO,
+                    "guard",
+                    f"{name} guard {verb} ({joint} = {float(state.q_rad[k]):.3f} rad)",
+                    t_ns=state.t_ns,
+                )
+                self._prev_guards[name] = active
+        if state.protective_stop != self._prev_stop:
+            if state.protective_stop:
+                text = f"protective stop: {state.stop_reason or 'raised by the robot'}"
+                self._emit(EventLevel.ERROR, "protective_stop", text, t_ns=state.t_ns)
+            else:
+                self._emit(EventLevel.INFO, "protective_stop", "protective stop reset", state.t_ns)
+            self._prev_stop = state.protective_stop
+        if diag.jacobian_singular != self._prev_singular:
+            if diag.jacobian_singular:
+                text = "Jacobian not invertible: zero joint rates commanded"
+                self._emit(EventLevel.WARN, "singular", text, t_ns=state.t_ns)
+            self._prev_singular = diag.jacobian_singular
+
+    # --- waypoints ----------------------------------------------------------------------------
+    def mark_waypoint(self, label: str = "") -> WaypointRecord:
+        """Mark the current pose as a waypoint (to every sink, and an event)."""
+        state = self._last_state if self._last_state is not None else self.backend.read_state()
+        kin = self.controller.kinematics.update(np.array(state.q_rad, dtype=float))
+        R_ba = self._R_base_arm
+        p_arm = R_ba.T @ (kin.p_ee_base_m - self._o_m_base)
+        rotvec = np.array(pin.log3(R_ba.T @ kin.R_base_ee))
+        wp = WaypointRecord(
+            index=self._n_marked,
+            label=label,
+            t_ns=state.t_ns,
+            q_rad=np.array(state.q_rad, dtype=float),
+            tcp_position_arm_m=p_arm,
+            tcp_rotvec_arm_rad=rotvec,
+            base_pose_world=np.array(state.base_pose_world, dtype=float),
+        )
+        self._n_marked += 1
+        self.waypoints.append(wp)
+        for sink in self._sinks:
+            sink.log_waypoint(wp)
+        name = f" {label!r}" if label else ""
+        self._emit(EventLevel.INFO, "waypoint", f"waypoint {wp.index}{name} marked", state.t_ns)
+        return wp
+
+    def remove_last_waypoint(self) -> int | None:
+        """Withdraw the last waypoint still standing; returns its index (None if there is none).
+
+        The recording keeps it; a ``waypoint_removed`` event says it no longer counts.
+        """
+        if not self.waypoints:
+            return None
+        wp = self.waypoints.pop()
+        t_ns = self._last_state.t_ns if self._last_state is not None else wp.t_ns
+        self._emit(EventLevel.INFO, "waypoint_removed", f"waypoint {wp.index} removed", t_ns)
+        return wp.index
+
+    # --- events -------------------------------------------------------------------------------
+    def _emit(self, level: EventLevel, kind: str, text: str, t_ns: int | None = None) -> None:
+        if t_ns is None:
+            t_ns = self._last_state.t_ns if self._last_state is not None else 0
+        self._emit_record(EventRecord(t_ns=t_ns, level=level, kind=kind, text=text))
+
+    def _emit_record(self, event: EventRecord) -> None:
+        self.recent_events.append(event)
+        for sink in self._sinks:
+            sink.log_event(event)
+
+
+def _rot_z(angle_rad: float) -> Array:
+    c, s = math.cos(angle_rad), math.sin(angle_rad)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
