@@ -1,9 +1,243 @@
-"""CLI commands of one area (registered by :mod:`teachapp.cli.main`)."""
+"""``teachapp info``, ``export``, ``recover`` and ``replay``: working with recordings.
+
+Example::
+
+    teachapp info recordings/pull.mcap
+    teachapp export recordings/pull.mcap --format urscript --out pull.script
+    teachapp recover recordings/pull.mcap.part
+    teachapp replay recordings/pull.mcap --execute --out recordings/pull-replay.mcap
+
+Nothing is ever overwritten unless ``--force`` is given; corrupt or foreign files end with one
+line on stderr and exit code 2.
+"""
 
 from __future__ import annotations
 
+import json
+import os
+from pathlib import Path
+from typing import Any
+
 import typer
+
+from teachapp.errors import InvalidInputError
+
+_FORMATS = "json, csv, urscript or viser"
+
+
+def _fmt_bytes(n: int) -> str:
+    for unit in ("B", "kB", "MB", "GB"):
+        if n < 1000 or unit == "GB":
+            return f"{n:.0f} {unit}" if unit == "B" else f"{n:.1f} {unit}"
+        n /= 1000  # type: ignore[assignment]
+    return f"{n} B"
+
+
+def _short(text: str, width: int = 90) -> str:
+    text = " ".join(text.split())
+    return text if len(text) <= width else text[: width - 1] + "…"
+
+
+def _print_info(info: Any, max_events: int) -> None:
+    echo = typer.echo
+    state = "finished" if info.complete else "UNFINISHED (run teachapp recover)"
+    echo(f"file       {info.path} ({_fmt_bytes(info.size_bytes)}, {state})")
+    echo(
+        f"duration   {info.duration_s:.3f} s (control clock {info.start_t_ns / 1e9:.3f} … "
+        f"{info.end_t_ns / 1e9:.3f} s), {info.message_count} messages"
+    )
+    session = info.metadata.get("teachapp.session", {})
+    robot = info.metadata.get("teachapp.robot", {})
+    echo(f"model      {robot.get('model', '?')}    task: {session.get('task') or '-'}")
+    if session.get("note"):
+        echo(f"note       {_short(session['note'])}")
+    modes = ", ".join(
+        f"{m} {info.mode_time_s[m]:.1f} s" if m in info.mode_time_s else m
+        for m in info.modes_visited
+    )
+    echo(f"modes      {modes or '-'}")
+    echo("topics")
+    width = max((len(t.topic) for t in info.topics), default=10)
+    for t in info.topics:
+        echo(f"  {t.topic:<{width}}  {t.type:<38} {t.count:>9}  {t.rate_hz:8.1f} Hz")
+    echo(f"waypoints  {len(info.waypoints)}")
+    for w in info.waypoints:
+        q = ", ".join(f"{v:+.3f}" for v in w.q_rad)
+        x, y, th = (float(v) for v in w.base_pose_world)
+        label = f" {w.label!r}" if w.label else ""
+        echo(
+            f"  {w.index:>3}{label} t={(w.t_ns - info.start_t_ns) / 1e9:.3f} s  q=[{q}] rad  "
+            f"base=({x:.3f} m, {y:.3f} m, {th:.3f} rad)"
+        )
+    echo(f"events     {len(info.events)}")
+    for e in info.events[:max_events]:
+        t_s = (e.t_ns - info.start_t_ns) / 1e9
+        echo(f"  {t_s:9.3f} s  {e.level.name:<5} {e.kind:<16} {_short(e.text, 70)}")
+    if len(info.events) > max_events:
+        echo(f"  … {len(info.events) - max_events} more (--max-events N, or --json)")
+    echo("metadata")
+    for name, values in info.metadata.items():
+        for key, value in values.items():
+            echo(f"  {name}.{key} = {_short(value, 80)}")
+    for note in info.notes:
+        echo(f"note: {note}")
+
+
+def _check_output(path: Path, force: bool) -> None:
+    if path.exists() and not force:
+        raise InvalidInputError(f"{path} exists; pass --force to overwrite it")
 
 
 def register(app: typer.Typer) -> None:
-    """Add this area's commands to ``app``."""
+    """Add ``info``, ``export``, ``recover`` and ``replay`` to ``app``."""
+
+    @app.command("info")
+    def info(
+        file: Path = typer.Argument(..., help="A recording (.mcap, or a .mcap.part)."),
+        as_json: bool = typer.Option(False, "--json", help="Print everything as JSON."),
+        max_events: int = typer.Option(40, "--max-events", help="Events listed in text mode."),
+    ) -> None:
+        """Show what a recording holds: duration, topics, modes, waypoints, events, metadata.
+
+        Fast on long files: reads the summary and index, not every message.
+
+        Example: teachapp info recordings/pull.mcap --json
+        """
+        from teachapp.recording.info import recording_info
+
+        result = recording_info(file)
+        if as_json:
+            typer.echo(json.dumps(result.to_json_dict(), indent=2))
+        else:
+            _print_info(result, max_events)
+
+    @app.command("export")
+    def export(
+        file: Path = typer.Argument(..., help="A recording (.mcap)."),
+        fmt: str = typer.Option(..., "--format", "-f", help=f"Output format: {_FORMATS}."),
+        out: Path | None = typer.Option(
+            None, "--out", "-o", help="Output file (default: next to the recording)."
+        ),
+        force: bool = typer.Option(False, "--force", help="Overwrite an existing output file."),
+        speed: float | None = typer.Option(
+            None, "--speed", help="URScript: joint speed v of every movej [rad/s] (default 1.05)."
+        ),
+        acceleration: float | None = typer.Option(
+            None, "--acceleration", help="URScript: joint acceleration a [rad/s²] (default 1.4)."
+        ),
+        blend: float = typer.Option(
+            0.0, "--blend", help="URScript: blend radius r [m] (default 0)."
+        ),
+    ) -> None:
+        """Export the waypoints of a recording as JSON, CSV, URScript, or a viser scene.
+
+        JSON/CSV: per waypoint index, label, time, joints (actual_q_0..5), TCP pose, base pose.
+        URScript: a runnable program, one movej per waypoint, base poses as comments.
+
+        Example: teachapp export recordings/pull.mcap --format urscript --out pull.script
+        """
+        from teachapp.recording.export import FORMATS, export_recording
+
+        if fmt not in FORMATS:
+            raise InvalidInputError(f"unknown --format {fmt!r}; valid: {_FORMATS}")
+        target = export_recording(
+            file,
+            fmt,
+            out,
+            force=force,
+            acceleration_rad_s2=acceleration,
+            speed_rad_s=speed,
+            blend_m=blend,
+        )
+        typer.echo(f"wrote {target}")
+
+    @app.command("recover")
+    def recover_cmd(
+        file: Path = typer.Argument(
+            ..., help="A .mcap.part left by a crash, or a truncated .mcap."
+        ),
+        out: Path | None = typer.Option(
+            None, "--out", "-o", help="Output file (default: NAME.mcap, or NAME.recovered.mcap)."
+        ),
+        keep_part: bool = typer.Option(False, "--keep-part", help="Keep the .part after recovery."),
+        rosbag2: bool = typer.Option(
+            False, "--rosbag2", help="Also write a rosbag2 metadata.yaml next to the result."
+        ),
+    ) -> None:
+        """Turn an unfinished or truncated recording into a finished one (every complete record).
+
+        Example: teachapp recover recordings/demo.mcap.part
+        """
+        from teachapp.recording.recover import recover
+        from teachapp.recording.rosbag2 import write_rosbag2_metadata
+
+        if out is not None:
+            _check_output(out, False)
+        typer.echo(f"recovering {file} …", err=True)
+        target = recover(file, out=out, keep_part=keep_part)
+        typer.echo(f"wrote {target}")
+        if rosbag2:
+            typer.echo(f"wrote {write_rosbag2_metadata(target)}")
+
+    @app.command("replay")
+    def replay(
+        file: Path = typer.Argument(..., help="A recording (.mcap) with waypoints."),
+        execute: bool = typer.Option(
+            False,
+            "--execute",
+            help="Run the waypoint program on the simulated robot and record it.",
+        ),
+        out: Path | None = typer.Option(
+            None, "--out", "-o", help="--execute: the new recording (default: NAME-replay.mcap)."
+        ),
+        force: bool = typer.Option(
+            False, "--force", help="--execute: overwrite --out if it exists."
+        ),
+        speed_scale: float = typer.Option(
+            1.0,
+            "--speed-scale",
+            help="--execute: fraction (0, 1] of the joint and base limits used.",
+        ),
+        rosbag2: bool = typer.Option(
+            False, "--rosbag2", help="--execute: also write a rosbag2 metadata.yaml."
+        ),
+        host: str = typer.Option(
+            "127.0.0.1", "--host", help="Browser replay: address to serve on."
+        ),
+        port: int = typer.Option(8080, "--port", help="Browser replay: port."),
+    ) -> None:
+        """Replay a recording in the browser, or (--execute) run its waypoints on the simulator.
+
+        --execute: a smooth joint trajectory through the waypoints within the joint speed and
+        acceleration limits, the base driven to each waypoint's base pose, recorded to --out.
+
+        Example: teachapp replay recordings/pull.mcap --execute --out recordings/pull-replay.mcap
+        """
+        if not execute:
+            try:
+                from teachapp.webapp.replay import serve_replay
+            except ImportError as exc:
+                raise InvalidInputError(
+                    f"the browser replay is not available in this installation ({exc}); "
+                    "use --execute to run the waypoints on the simulator"
+                ) from None
+            serve_replay(file, host=host, port=port)
+            return
+        from teachapp.program.execute import execute_recording
+        from teachapp.recording.paths import safe_recording_path
+        from teachapp.recording.rosbag2 import write_rosbag2_metadata
+
+        replace: Path | None = None
+        if out is not None and out.exists():
+            _check_output(out, force)
+            # --force: record beside it first; the old file goes only once the new one exists
+            replace, out = out, safe_recording_path(out.parent, out.name + ".new")
+        report = execute_recording(
+            file, out=out, speed_scale=speed_scale, progress=lambda s: typer.echo(s, err=True)
+        )
+        if replace is not None and report.recording is not None:
+            os.replace(report.recording, replace)
+            report.recording = replace
+        typer.echo(report.summary())
+        if rosbag2 and report.recording is not None:
+            typer.echo(f"wrote {write_rosbag2_metadata(report.recording)}")

@@ -1,1 +1,13 @@
-"""recording."""
+"""Demonstration recordings: MCAP files (ROS 2 profile) the robotics ecosystem opens.
+
+- ``records``   the TickRecord / WaypointRecord / EventRecord contract with the control loop
+- ``writer``    DemoRecorder: a TickSink writing NAME.mcap.part → NAME.mcap off the control thread
+- ``reader``    load_recording: every tick, waypoint, event and the metadata, decoded
+- ``recover``   a .part or truncated file → a finished file
+- ``paths``     safe, unique recording names; leftover .part files
+- ``info``      the fast overview of ``teachapp info`` (summary and index)
+- ``export``    waypoints as JSON, CSV, URScript
+- ``rosbag2``   an optional rosbag2 metadata.yaml
+- ``topics``, ``messages``, ``cdr``, ``msgdefs``, ``frames``, ``markers``, ``scan``, ``index``:
+  the file format (``docs/recording-format.md``)
+"""

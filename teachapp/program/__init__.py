@@ -1,0 +1,2 @@
+"""The waypoint program: time-parametrised trajectories through recorded waypoints, their
+execution on a robot backend, and URScript export."""
