@@ -1,9 +1,50 @@
-"""CLI commands of one area (registered by :mod:`teachapp.cli.main`)."""
+"""``teachapp serve``: teach the simulated robot in the browser.
+
+Example::
+
+    teachapp serve --model chimera-ur10 --port 8080 --recordings recordings/
+"""
 
 from __future__ import annotations
+
+from pathlib import Path
 
 import typer
 
 
 def register(app: typer.Typer) -> None:
-    """Add this area's commands to ``app``."""
+    """Add ``serve`` to ``app``."""
+
+    @app.command("serve")
+    def serve(
+        model: str = typer.Option("chimera-ur10", "--model", help="Arm model name or file."),
+        host: str = typer.Option(
+            "127.0.0.1", "--host", help="Address to bind (loopback unless --allow-remote)."
+        ),
+        port: int = typer.Option(8080, "--port", help="Port of the page."),
+        recordings: Path = typer.Option(
+            Path("recordings"), "--recordings", help="Directory for recordings (R)."
+        ),
+        params: Path | None = typer.Option(
+            None, "--params", help="Controller parameters (TOML/JSON; Table 1 by default)."
+        ),
+        allow_remote: bool = typer.Option(
+            False, "--allow-remote", help="Allow a non-loopback --host (prints a warning)."
+        ),
+    ) -> None:
+        """Start the controller on the simulated robot and the teaching page; prints the URL
+        and the control token. Keys on the page: W waypoint, R record, U undo, Space stop,
+        P reset protective stop.
+
+        Example: teachapp serve --port 8080 --recordings recordings/
+        """
+        from teachapp.webapp.serve import serve as run
+
+        run(
+            model=model,
+            host=host,
+            port=port,
+            recordings_dir=recordings,
+            params_path=params,
+            allow_remote=allow_remote,
+        )

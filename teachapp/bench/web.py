@@ -1,0 +1,327 @@
+"""``teachapp bench web``: the control loop while a real browser watches and a demo is recorded.
+
+Example::
+
+    teachapp bench web            # 60 s measurement
+    teachapp bench web --quick    # 10 s
+
+Set-up: ``teachapp serve`` in-process (simulated robot, 500 Hz control thread, view thread),
+one headless Chromium (playwright) on the page holding control, recording on, the hand driven
+along a slow circle as a dragging worker would (target updates at 30 Hz). Printed:
+
+- control-loop period and lateness (median, p99, max) and missed deadlines (> one period late),
+  with the same figures for a baseline measured first in the same run: the control loop alone
+  (no viser, no browser, no recording);
+- the view update rate (frames drawn by the view thread per second);
+- key press → waypoint stored: from ``page.keyboard.press("w")`` to the waypoint reaching the
+  recorder on the control thread, and the server's part of it (viser's command callback →
+  stored);
+- CPU per core over the measurement (psutil), and this process's and Chromium's share.
+
+``serve`` gives the control thread real-time scheduling when the OS allows it
+(:func:`teachapp.webapp.session.raise_thread_priority`); the baseline gets the same.
+
+Numbers only, never asserted. Without Chromium or playwright it says so and measures nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import shutil
+import statistics
+import tempfile
+import threading
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+CHROMIUM_FLAGS = (
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+)
+TOKEN = "bench-token"
+
+
+def _chromium() -> str | None:
+    return shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+def _reset_stats(runner: Any) -> None:
+    """Restart the runner's jitter statistics (so start-up is not measured)."""
+    reset = getattr(runner, "reset_stats", None)
+    if callable(reset):
+        reset()
+        return
+    with runner._stats_lock:  # the runner has no public reset (yet)
+        runner._ticks = 0
+        runner._missed = 0
+        runner._lateness_max_ns = 0
+        runner._periods[:] = 0.0
+        runner._lateness[:] = 0.0
+        runner._durations[:] = 0.0
+
+
+def _jitter_line(name: str, st: Any) -> str:
+    return (
+        f"{name:<28} period median {st.period_median_s * 1e3:6.3f} ms  p99 "
+        f"{st.period_p99_s * 1e3:6.3f} ms | lateness median {st.lateness_median_s * 1e6:5.0f} µs"
+        f"  p99 {st.lateness_p99_s * 1e6:6.0f} µs  max {st.lateness_max_s * 1e6:7.0f} µs | "
+        f"missed {st.missed_deadlines} of {st.ticks}"
+    )
+
+
+def _baseline(duration_s: float) -> Any:
+    """The control loop alone at 500 Hz: no viser, no browser, no recording."""
+    from teachapp.control.params import ControllerParams
+    from teachapp.kinematics.mobile_manipulator import RobotDescription
+    from teachapp.robot.sim import SimulatedChimera
+    from teachapp.runtime.loop import ControlLoop
+    from teachapp.runtime.realtime import RealtimeRunner
+    from teachapp.webapp.session import raise_thread_priority
+
+    desc = RobotDescription()
+    loop = ControlLoop(desc, ControllerParams(), SimulatedChimera(desc))
+    loop.start()
+    runner = RealtimeRunner(loop, rate_hz=500.0)
+    runner.start()
+    raise_thread_priority(getattr(runner, "_thread", None))  # as serve does
+    time.sleep(0.5)
+    _reset_stats(runner)
+    time.sleep(duration_s)
+    st = runner.stats()
+    runner.stop()
+    loop.close()
+    return st
+
+
+def _open_page(pw: Any, executable: str, url: str, *, width: int = 1280, height: int = 800) -> Any:
+    browser = pw.chromium.launch(executable_path=executable, args=list(CHROMIUM_FLAGS))
+    page = browser.new_page(viewport={"width": width, "height": height})
+    page.goto(url)
+    take = page.get_by_role("button", name="Take control")
+    take.wait_for(timeout=60_000)
+    page.locator("xpath=//label[normalize-space()='Token']/following::input[1]").fill(TOKEN)
+    take.click()
+    return browser, page
+
+
+def _wxyz(tick: Any) -> tuple[float, float, float, float]:
+    """The TCP orientation of a tick as (w, x, y, z): a grab that adds no torque."""
+    x, y, z, w = (float(v) for v in tick.tcp_quat_world_xyzw)
+    return (w, x, y, z)
+
+
+def _wait(cond: Any, timeout_s: float = 10.0) -> bool:
+    t_end = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > t_end:
+            return False
+        time.sleep(0.005)
+    return True
+
+
+class _Operator(threading.Thread):
+    """Moves the hand along a slow horizontal circle (radius 8 cm, 6 s a turn) at 30 Hz."""
+
+    def __init__(self, app: Any, client_id: int, centre: np.ndarray, wxyz: Any) -> None:
+        super().__init__(name="bench-operator", daemon=True)
+        self.app, self.cid, self.centre, self.wxyz = app, client_id, centre, wxyz
+        self.stop_event = threading.Event()
+
+    def run(self) -> None:
+        t0 = time.perf_counter()
+        phase = "start"
+        while not self.stop_event.wait(1 / 30):
+            a = 2 * math.pi * (time.perf_counter() - t0) / 6.0
+            p = self.centre + 0.08 * np.array([math.cos(a) - 1.0, math.sin(a), 0.0])
+            self.app.drag_hand(self.cid, p, self.wxyz, phase)
+            phase = "update"
+        self.app.drag_hand(self.cid, self.centre, self.wxyz, "end")
+
+
+def run(quick: bool) -> None:
+    """Measure and print (module docstring)."""
+    import psutil
+
+    from teachapp.webapp.access import _LocalToken
+    from teachapp.webapp.serve import start_teach_server
+
+    duration_s = 10.0 if quick else 60.0
+    priority = "?"
+    n_keys = 10 if quick else 30
+    executable = _chromium()
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        print("bench web: python playwright is not installed; nothing measured")
+        return
+    if executable is None:
+        print("bench web: chromium is missing (apt-get install chromium); nothing measured")
+        return
+
+    print(f"baseline: control loop alone for {min(duration_s, 10.0):.0f} s …", flush=True)
+    base = _baseline(min(duration_s, 10.0))
+
+    with tempfile.TemporaryDirectory() as tmp:
+        ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=_LocalToken(TOKEN))
+        pw = sync_playwright().start()
+        browser = None
+        try:
+            print("starting headless Chromium on the page …", flush=True)
+            browser, page = _open_page(pw, executable, ts.url, width=1024, height=640)
+            if not _wait(lambda: ts.app.gate.holder is not None, 20.0):
+                print("bench web: the page did not take control; nothing measured")
+                return
+            cid = ts.app.gate.holder
+            assert cid is not None
+            priority = ts.session.realtime_priority
+            page.mouse.click(150, 700)
+            page.keyboard.press("r")
+            if not _wait(lambda: ts.session.recording_path is not None):
+                print("bench web: R did not start a recording; nothing measured")
+                return
+            tick = ts.session.view.latest
+            assert tick is not None
+            operator = _Operator(ts.app, cid, np.array(tick.tcp_position_world_m), _wxyz(tick))
+            operator.start()
+            time.sleep(2.0)  # warm-up: first scene sent, page rendering
+            print(f"measuring for {duration_s:.0f} s (browser connected, recording) …", flush=True)
+            proc = psutil.Process()
+            chrome = [p for p in proc.children(recursive=True) if "chrom" in p.name().lower()]
+            for p in [proc, *chrome]:
+                p.cpu_percent(None)
+            psutil.cpu_percent(percpu=True)
+            _reset_stats(ts.session.runner)
+            frames0, t0 = ts.app.stats.frames, time.perf_counter()
+            latencies: list[float] = []
+            server_part: list[float] = []
+            callback_times: list[float] = []
+            handler = ts.app.commands.handlers["waypoint"]
+
+            def timed_handler(client_id: Any, client: Any) -> None:
+                callback_times.append(time.perf_counter())
+                handler(client_id, client)
+
+            ts.app.commands.handlers["waypoint"] = timed_handler
+            key_every_s = duration_s / (n_keys + 1)
+            t_next = t0 + key_every_s
+            while time.perf_counter() - t0 < duration_s:
+                now = time.perf_counter()
+                if len(latencies) < n_keys and now >= t_next:
+                    n = len(ts.session.view.waypoint_times)
+                    t_press = time.perf_counter()
+                    page.keyboard.press("w")
+                    if _wait(lambda n=n: len(ts.session.view.waypoint_times) > n, 2.0):
+                        stored = ts.session.view.waypoint_times[-1]
+                        latencies.append(stored - t_press)
+                        if callback_times:
+                            server_part.append(stored - callback_times[-1])
+                    t_next += key_every_s
+                time.sleep(0.01)
+            elapsed = time.perf_counter() - t0
+            load = os.getloadavg()
+            st = ts.session.runner.stats()
+            frames = ts.app.stats.frames - frames0
+            cores = psutil.cpu_percent(percpu=True)
+            cpu_self = proc.cpu_percent(None)
+            cpu_chrome = 0.0
+            for p in chrome:
+                try:
+                    cpu_chrome += p.cpu_percent(None)
+                except psutil.Error:
+                    pass
+            operator.stop_event.set()
+            operator.join()
+            page.keyboard.press("r")
+            _wait(lambda: ts.session.recording_path is None)
+        finally:
+            if browser is not None:
+                browser.close()
+            pw.stop()
+            ts.close()
+
+    print(f"{'control thread':<28} {priority}")
+    print(_jitter_line("baseline (loop alone)", base))
+    print(_jitter_line("with browser + recording", st))
+    if base.lateness_p99_s > 0:
+        print(f"{'ratio p99 lateness':<28} {st.lateness_p99_s / base.lateness_p99_s:.2f}× baseline")
+    print(f"{'view update rate':<28} {frames / elapsed:.1f} Hz (target ≥ 30 Hz)")
+    if latencies:
+        lat_ms = sorted(v * 1e3 for v in latencies)
+        p99 = float(np.percentile(lat_ms, 99))
+        print(
+            f"{'key W → waypoint stored':<28} median {statistics.median(lat_ms):.1f} ms  "
+            f"p99 {p99:.1f} ms  max {lat_ms[-1]:.1f} ms over {len(lat_ms)} presses "
+            "(target < 100 ms)"
+        )
+        if server_part:
+            srv = sorted(v * 1e3 for v in server_part)
+            print(
+                f"{'  of which on the server':<28} median {statistics.median(srv):.1f} ms  "
+                f"max {srv[-1]:.1f} ms (command callback → stored on the control thread); "
+                "the rest is the browser and the websocket"
+            )
+    else:
+        print("key W → waypoint stored: no press reached the server")
+    print(
+        f"{'CPU per core':<28} "
+        + "  ".join(f"{c:.0f}%" for c in cores)
+        + f" | this process {cpu_self:.0f}% of a core, Chromium {cpu_chrome:.0f}%"
+        + f" | load average {load[0]:.1f} on {psutil.cpu_count()} cores"
+    )
+
+
+def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Path:
+    """A screenshot of the live page while the hand pulls the robot into Pull-Mode, with two
+    waypoints marked (for the README)."""
+    from teachapp.robot.operator import linear_path
+    from teachapp.webapp.access import _LocalToken
+    from teachapp.webapp.serve import start_teach_server
+
+    executable = _chromium()
+    if executable is None:
+        raise RuntimeError("chromium is missing")
+    from playwright.sync_api import sync_playwright
+
+    out = Path(path)
+    with tempfile.TemporaryDirectory() as tmp:
+        ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=_LocalToken(TOKEN))
+        pw = sync_playwright().start()
+        try:
+            browser, page = _open_page(pw, executable, ts.url, width=width, height=height)
+            _wait(lambda: ts.app.gate.holder is not None, 20.0)
+            cid = ts.app.gate.holder
+            tick = ts.session.view.latest
+            assert tick is not None and cid is not None
+            p0 = np.array(tick.tcp_position_world_m)
+            page.keyboard.press("w")
+            pull = np.array([-0.35, -0.1, 0.0])  # [m] out of the ring: Pull-Mode
+            ts.app.drag_hand(cid, p0 + pull, None, "start")
+            # The hand walks on backwards at 0.2 m/s, the base follows (forces stay visible).
+            ts.session.hand.follow(
+                linear_path(
+                    p0 + pull, np.array([-0.2, -0.05, 0.0]), start_s=tick.t_ns * 1e-9, move_s=60.0
+                )
+            )
+            time.sleep(2.5)
+            page.keyboard.press("w")
+            time.sleep(1.0)
+            # Hide the toasts (the software-WebGL warning of headless Chromium, waypoint toasts).
+            page.add_style_tag(content="[class*=Notification-root] { display: none !important; }")
+            time.sleep(1.0)
+            out.parent.mkdir(parents=True, exist_ok=True)
+            page.screenshot(path=str(out))
+            browser.close()
+        finally:
+            pw.stop()
+            ts.close()
+    return out

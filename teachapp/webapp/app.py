@@ -1,0 +1,474 @@
+"""The live teaching page: a viser view and the buttons, keys and gizmo of the worker.
+
+Threads::
+
+    control thread (RealtimeRunner, 500 Hz)  ──▶ ViewSink.latest ──▶ view thread (≥ 30 Hz)
+                                                                        └─ server.atomic(): scene,
+                                                                           gizmo, panels
+    viser's event loop / thread pool ──▶ callbacks (keys, buttons, gizmo, connect/disconnect)
+                                           └─▶ TeachSession (hand target, waypoints, recording)
+
+Viser is a view: it never sees every tick and never logs data; a slow or closed browser only
+makes viser drop intermediate states. One client holds control (it entered the token printed
+in the terminal); it alone moves the hand, marks waypoints, records, changes parameters. Every
+client may press STOP. When the holder disconnects, the hand is released and the robot halted.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import viser
+
+from teachapp.control.params import ControllerParams
+from teachapp.errors import TeachappError
+from teachapp.webapp.access import ControlGate, TokenLike
+from teachapp.webapp.commands import KeyCommands
+from teachapp.webapp.gui import (
+    LivePlot,
+    ParamsPanel,
+    SingularityGauges,
+    StatusPanel,
+    legend_markdown,
+)
+from teachapp.webapp.recordings_panel import RecordingsPanel
+from teachapp.webapp.robot_model import view_urdf
+from teachapp.webapp.scene import RobotScene, xyzw_to_wxyz
+from teachapp.webapp.session import TeachSession
+
+VIEW_RATE_HZ = 40.0  # [Hz] 3D updates (viser sends at most ~60 batches/s)
+PANEL_EVERY = 8  # status and gauges every 8th view frame (5 Hz)
+PLOT_EVERY = 16  # the plot every 16th view frame (2.5 Hz)
+GIZMO_SCALE = 0.3  # [m]
+CAMERA_RESTORE_S = 0.3  # [s] after the last W trigger, the camera goes back (see _on_key)
+CAMERA_RESTORE_RETRIES = 8  # waits of CAMERA_RESTORE_S for the browser to report its camera
+
+
+@dataclass
+class ClientPanel:
+    """The per-browser control panel: role, token input, take/release buttons."""
+
+    role: viser.GuiMarkdownHandle
+    token: viser.GuiInputHandle[str] | None
+    take: viser.GuiButtonHandle
+    release: viser.GuiButtonHandle
+
+
+@dataclass
+class CameraPin:
+    """A client's camera when W went down (see :meth:`TeachApp._on_key`)."""
+
+    position: np.ndarray
+    look_at: np.ndarray
+    timer: threading.Timer | None = None
+    retries: int = 0
+
+
+@dataclass
+class ViewStats:
+    """Counters of the view thread (for the benchmark and tests)."""
+
+    frames: int = 0
+    started_s: float = field(default_factory=time.perf_counter)
+    last_frame_s: float = 0.0
+
+    def rate_hz(self) -> float:
+        dt = self.last_frame_s - self.started_s
+        return self.frames / dt if dt > 0 else 0.0
+
+
+class TeachApp:
+    """Everything on the page of ``teachapp serve``, on a running :class:`TeachSession`."""
+
+    def __init__(
+        self,
+        server: viser.ViserServer,
+        session: TeachSession,
+        *,
+        token: TokenLike | None,
+        view_rate_hz: float = VIEW_RATE_HZ,
+        replay_host: str = "127.0.0.1",
+    ) -> None:
+        self.server = server
+        self.session = session
+        self.gate = ControlGate(token)
+        self.needs_token = token is not None
+        self.view_rate_hz = float(view_rate_hz)
+        self.stats = ViewStats()
+        self._dragging = False
+        self._panels: dict[int, ClientPanel] = {}
+        self._camera_pins: dict[int, CameraPin] = {}
+        self._pins_lock = threading.Lock()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._replay_host = replay_host
+        params = session.params
+        server.gui.configure_theme(control_width="large", dark_mode=False)
+        set_initial_camera(server)
+        self.scene = RobotScene(
+            server,
+            session.desc,
+            view_urdf(session.desc),
+            r_inner_m=params.r_inner_m,
+            r_outer_m=params.r_outer_m,
+        )
+        self.gizmo = server.scene.add_transform_controls(
+            "/hand", scale=GIZMO_SCALE, depth_test=False, line_width=3.0
+        )
+        self.hand_target = server.scene.add_icosphere(
+            "/hand_target", radius=0.025, color=(220, 30, 30), visible=False
+        )
+        self.hand_spring = server.scene.add_line_segments(
+            "/hand_spring", np.zeros((1, 2, 3)), (220, 30, 30), thickness=0.006, visible=False
+        )
+        self.gizmo.on_update(self._on_gizmo)
+        self._build_gui()
+        server.on_client_connect(self._on_connect)
+        server.on_client_disconnect(self._on_disconnect)
+
+    # --- GUI ------------------------------------------------------------------------------
+    def _build_gui(self) -> None:
+        gui = self.server.gui
+        with gui.add_folder("Teach", order=1):
+            self.task = gui.add_text("Task name", "", hint="Name of the recording (R)")
+            self.status = StatusPanel(gui)
+            self.commands = KeyCommands(
+                self.server,
+                gui,
+                {
+                    "waypoint": self.on_waypoint,
+                    "record": self.on_record,
+                    "undo": self.on_undo,
+                    "stop": self.on_stop,
+                    "reset": self.on_reset,
+                },
+                on_key=self._on_key,
+            )
+        with gui.add_folder("Singularities", order=2):
+            self.gauges = SingularityGauges(gui)
+        with gui.add_folder("Live plot", order=3):
+            self.plot = LivePlot(gui)
+        with gui.add_folder("Arrows and colours", order=4):
+            gui.add_markdown(legend_markdown())
+        with gui.add_folder("Parameters (Table 1)", order=5, expand_by_default=False):
+            self.params_panel = ParamsPanel(
+                gui, self.session.params, on_apply=self._on_params, on_error=self._on_params_error
+            )
+        with gui.add_folder("Recordings", order=6):
+            self.recordings = RecordingsPanel(
+                self.server,
+                gui,
+                self.session.recordings_dir,
+                may_act=self._may_act,
+                replay_host=self._replay_host,
+            )
+
+    def _on_connect(self, client: viser.ClientHandle) -> None:
+        with client.gui.add_folder("Control", order=0):
+            role = client.gui.add_markdown(self._role_text(client.client_id))
+            token = (
+                client.gui.add_text("Token", "", hint="The token printed in the terminal")
+                if self.needs_token
+                else None
+            )
+            take = client.gui.add_button("Take control", icon=viser.Icon.LOCK_OPEN)
+            release = client.gui.add_button("Release control", icon=viser.Icon.LOCK)
+        panel = ClientPanel(role, token, take, release)
+        self._panels[client.client_id] = panel
+
+        def on_take(_event: Any) -> None:
+            self.take_control(client.client_id, panel_token(panel), client)
+
+        take.on_click(on_take)
+        release.on_click(lambda e: self.release_control(client.client_id))
+
+    def _on_disconnect(self, client: viser.ClientHandle) -> None:
+        self._panels.pop(client.client_id, None)
+        if self.gate.release(client.client_id):
+            # The operator is gone: let go and stop now (the next tick commands zero).
+            self._dragging = False
+            self.session.stop()
+            self._refresh_roles()
+
+    def _role_text(self, client_id: int) -> str:
+        holder = self.gate.holder
+        if holder == client_id:
+            return "**You hold control**: drag the gizmo at the tool, use the keys."
+        how = "Enter the token shown in the terminal and " if self.needs_token else ""
+        other = "Another browser holds control. " if holder is not None else ""
+        return f"**Watching.** {other}{how}press *Take control* to guide the robot."
+
+    def _refresh_roles(self) -> None:
+        for cid, panel in list(self._panels.items()):
+            text = self._role_text(cid)
+            if panel.role.content != text:
+                panel.role.content = text
+
+    # --- control gate ---------------------------------------------------------------------
+    def take_control(self, client_id: int, text: str = "", client: Any = None) -> bool:
+        """Give control to ``client_id`` if ``text`` is the token; the previous holder's hand
+        is released."""
+        previous = self.gate.holder
+        if not self.gate.take(client_id, text):
+            notify(client, "Wrong token", "Type the token printed in the terminal.", "red")
+            return False
+        if previous is not None and previous != client_id:
+            self._dragging = False
+            self.session.release_hand()
+        self._refresh_roles()
+        notify(client, "You hold control", "Drag the gizmo; W, R, U, Space, P.", "green")
+        return True
+
+    def release_control(self, client_id: int) -> None:
+        if self.gate.release(client_id):
+            self._dragging = False
+            self.session.release_hand()
+            self._refresh_roles()
+
+    def _may_act(self, client_id: int | None, client: Any) -> bool:
+        if self.gate.holds(client_id):
+            return True
+        notify(client, "Watching only", "Take control first (token in the terminal).", "yellow")
+        return False
+
+    # --- viser's own W key ----------------------------------------------------------------
+    def _on_key(self, key: str, client: Any) -> None:
+        """viser's client also moves the camera forward while W is held (its WASD camera keys);
+        on this page W marks waypoints, so the camera is put back where it was when W went
+        down, :data:`CAMERA_RESTORE_S` after the last trigger (key repeats keep postponing)."""
+        if key != "waypoint" or client is None or not hasattr(client, "camera"):
+            return
+        with self._pins_lock:
+            pin = self._camera_pins.get(client.client_id)
+            if pin is None:
+                cam = client.camera
+                pin = CameraPin(np.array(cam.position), np.array(cam.look_at))
+                self._camera_pins[client.client_id] = pin
+            if pin.timer is not None:
+                pin.timer.cancel()
+            pin.timer = threading.Timer(CAMERA_RESTORE_S, self._restore_camera, (client,))
+            pin.timer.daemon = True
+            pin.timer.start()
+
+    def _restore_camera(self, client: Any) -> None:
+        with self._pins_lock:
+            pin = self._camera_pins.get(client.client_id)
+            if pin is None:
+                return
+            try:
+                cam = client.camera
+                unmoved = np.allclose(cam.position, pin.position) and np.allclose(
+                    cam.look_at, pin.look_at
+                )
+            except Exception:
+                unmoved = False
+            if unmoved and pin.retries < CAMERA_RESTORE_RETRIES:
+                # The browser has not reported the moved camera yet (slow frames): try again.
+                pin.retries += 1
+                pin.timer = threading.Timer(CAMERA_RESTORE_S, self._restore_camera, (client,))
+                pin.timer.daemon = True
+                pin.timer.start()
+                return
+            self._camera_pins.pop(client.client_id, None)
+        if unmoved:
+            return
+        try:
+            client.camera.position = tuple(float(v) for v in pin.position)
+            client.camera.look_at = tuple(float(v) for v in pin.look_at)
+        except Exception:  # the client left meanwhile
+            pass
+
+    # --- actions (keys and buttons) -------------------------------------------------------
+    def on_waypoint(self, client_id: int | None, client: Any) -> None:
+        if not self._may_act(client_id, client):
+            return
+        wp = self.session.mark_waypoint()
+        self.scene.add_waypoint(wp)
+        notify(client, f"Waypoint #{wp.index + 1}", "Stored at the current pose.", "blue", 1.5)
+
+    def on_undo(self, client_id: int | None, client: Any) -> None:
+        if not self._may_act(client_id, client):
+            return
+        index = self.session.remove_last_waypoint()
+        if index is None:
+            notify(client, "No waypoint", "There is no waypoint to remove.", "yellow", 1.5)
+            return
+        self.scene.remove_waypoint(index)
+        notify(client, f"Waypoint #{index + 1} removed", "Kept in the recording's history.")
+
+    def on_record(self, client_id: int | None, client: Any) -> None:
+        if not self._may_act(client_id, client):
+            return
+        try:
+            if self.session.recording_path is None:
+                path = self.session.start_recording(self.task.value)
+                self.scene.clear_waypoints()
+                notify(client, "Recording", f"→ {path.name}", "red", 2.0)
+            else:
+                final = self.session.stop_recording()
+                self.recordings.refresh()
+                name = final.name if final is not None else "?"
+                notify(client, "Recording saved", name, "green", 3.0)
+        except TeachappError as exc:
+            notify(client, "Recording failed", str(exc), "red")
+
+    def on_stop(self, client_id: int | None, client: Any) -> None:
+        """STOP is allowed from every browser."""
+        self._dragging = False
+        self.session.stop()
+        notify(client, "Stopped", "Hand released, robot halted.", "red", 2.0)
+
+    def on_reset(self, client_id: int | None, client: Any) -> None:
+        if not self._may_act(client_id, client):
+            return
+        try:
+            self.session.reset_protective_stop()
+        except TeachappError as exc:
+            notify(client, "Reset refused", str(exc), "red")
+            return
+        notify(client, "Protective stop reset", "The robot may move again.", "green", 2.0)
+
+    def _on_params(self, params: ControllerParams, event: Any) -> None:
+        if not self._may_act(event.client_id, event.client):
+            self.params_panel.show(self.session.params)
+            return
+        self.session.set_params(params)
+        self.scene.set_radii(params.r_inner_m, params.r_outer_m)
+        notify(event.client, "Parameters applied", "From the next control tick on.", "green", 2)
+
+    def _on_params_error(self, message: str, event: Any) -> None:
+        notify(event.client, "Invalid parameter", message, "red")
+
+    # --- the hand -------------------------------------------------------------------------
+    async def _on_gizmo(self, event: Any) -> None:
+        if not self.gate.holds(event.client_id):
+            if event.phase == "start":
+                notify(event.client, "Watching only", "Take control to guide the robot.", "yellow")
+            return
+        if event.phase == "end":
+            self._dragging = False
+            self.session.release_hand()
+            return
+        if event.phase == "start" or not self._dragging:
+            self.session.grab_hand()
+        self._dragging = True
+        w, x, y, z = (float(v) for v in event.target.wxyz)
+        self.session.set_hand_target(
+            np.asarray(event.target.position, dtype=float), np.array([x, y, z, w])
+        )
+
+    def drag_hand(
+        self, client_id: int, position_world_m: Any, wxyz: Any | None, phase: str
+    ) -> bool:
+        """What a gizmo event does, callable without a browser (tests, scripts).
+
+        ``wxyz=None``: a position-only target (no torque)."""
+        if not self.gate.holds(client_id):
+            return False
+        if phase == "end":
+            self._dragging = False
+            self.session.release_hand()
+            return True
+        if phase == "start" or not self._dragging:
+            self.session.grab_hand()
+        self._dragging = True
+        quat = None
+        if wxyz is not None:
+            w, x, y, z = (float(v) for v in wxyz)
+            quat = np.array([x, y, z, w])
+        self.session.set_hand_target(np.asarray(position_world_m, dtype=float), quat)
+        return True
+
+    # --- the view thread ------------------------------------------------------------------
+    def start(self) -> None:
+        """Start the view thread."""
+        if self._thread is not None:
+            return
+        self._stop.clear()
+        self.stats = ViewStats()
+        self._thread = threading.Thread(target=self._view_loop, name="teachapp-view", daemon=True)
+        self._thread.start()
+
+    def stop(self) -> None:
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=2.0)
+            self._thread = None
+
+    def _view_loop(self) -> None:
+        period = 1.0 / self.view_rate_hz
+        next_t = time.perf_counter()
+        last_tick: Any = None
+        frame = 0
+        while not self._stop.is_set():
+            tick = self.session.view.latest
+            if tick is not None and tick is not last_tick:
+                try:
+                    self.draw(tick, panels=frame % PANEL_EVERY == 0, plot=frame % PLOT_EVERY == 0)
+                except Exception as exc:  # the view must never die silently mid-demo
+                    print(f"teachapp: view update failed: {exc!r}")
+                last_tick = tick
+                frame += 1
+                self.stats.frames += 1
+                self.stats.last_frame_s = time.perf_counter()
+            next_t += period
+            delay = next_t - time.perf_counter()
+            if delay < -period:  # fell behind (machine busy): skip, do not catch up
+                next_t = time.perf_counter()
+                delay = 0.0
+            self._stop.wait(max(delay, 0.0))
+
+    def draw(self, tick: Any, *, panels: bool = True, plot: bool = True) -> None:
+        """One view frame from one tick (called by the view thread)."""
+        with self.server.atomic():
+            self.scene.update(tick)
+            if not self._dragging:
+                self.gizmo.position = np.asarray(tick.tcp_position_world_m, dtype=float)
+                self.gizmo.wxyz = xyzw_to_wxyz(np.asarray(tick.tcp_quat_world_xyzw))
+            target = self.session.hand.target(tick.t_ns * 1e-9)
+            if target is not None:
+                p = np.asarray(target[0], dtype=float)
+                self.hand_target.position = p
+                self.hand_spring.points = np.stack((tick.tcp_position_world_m, p))[None]
+            if self.hand_target.visible != (target is not None):
+                self.hand_target.visible = target is not None
+                self.hand_spring.visible = target is not None
+        if panels:
+            rec = self.session.recording_path
+            self.status.update(
+                tick,
+                recording=rec.name if rec is not None else "",
+                n_waypoints=len(self.scene.waypoint_nodes),
+            )
+            self.gauges.update(tick, self.session.params)
+        if plot:
+            self.plot.update(self.session.view.history())
+
+
+def set_initial_camera(server: viser.ViserServer) -> None:
+    """Look at the robot from the front left, about 3 m away."""
+    server.initial_camera.look_at = (-0.2, 0.0, 0.6)
+    server.initial_camera.position = (2.3, -2.9, 2.1)
+
+
+def panel_token(panel: ClientPanel) -> str:
+    return panel.token.value if panel.token is not None else ""
+
+
+def notify(
+    client: Any, title: str, body: str, color: Any = None, auto_close_s: float | None = 3.0
+) -> None:
+    """A toast on one client's page (no-op without a client, e.g. in tests)."""
+    if client is None:
+        return
+    try:
+        client.add_notification(title, body, auto_close_seconds=auto_close_s, color=color)
+    except Exception:  # a client that just disconnected: nothing to show
+        pass
+
+
+__all__ = ["TeachApp", "notify"]

@@ -1,0 +1,203 @@
+"""The teaching page in a real browser: headless Chromium driven by playwright.
+
+One server and one browser page for the module. Chromium comes from Debian
+(``apt-get install chromium``; ``make test`` installs it when run as root). Without it these
+tests skip locally and FAIL when ``CI=true``, so CI cannot silently lose them.
+"""
+
+from __future__ import annotations
+
+import io
+import os
+import shutil
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from teachapp.recording.reader import load_recording
+from teachapp.webapp.access import _LocalToken
+from teachapp.webapp.serve import TeachServer, start_teach_server
+
+pytestmark = pytest.mark.browser
+
+DX = np.array([0.1, 0.0, 0.0])  # [m] a hand offset
+TOKEN = "browser-token-42"
+CHROMIUM_FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+
+
+def chromium_or_skip() -> str:
+    """Path of Chromium and playwright; skip when missing, fail under CI=true."""
+    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    if path is None and Path("/usr/bin/chromium").exists():
+        path = "/usr/bin/chromium"
+    missing = []
+    if path is None:
+        missing.append("chromium (Debian: apt-get install chromium)")
+    try:
+        import playwright.sync_api  # noqa: F401
+    except ImportError:
+        missing.append("python playwright (pip install playwright)")
+    if missing:
+        message = "browser tests need " + " and ".join(missing)
+        if os.environ.get("CI") == "true":
+            pytest.fail(message + " — CI=true, so this is an error, not a skip")
+        pytest.skip(message)
+    assert path is not None
+    return path
+
+
+def wait_until(cond: Callable[[], bool], timeout_s: float = 10.0, what: str = "") -> None:
+    t_end = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > t_end:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.02)
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """(server, page): the page loaded, the token entered, control taken."""
+    executable = chromium_or_skip()
+    from playwright.sync_api import sync_playwright
+
+    rec_dir = tmp_path_factory.mktemp("recordings")
+    ts = start_teach_server(port=0, recordings_dir=rec_dir, token=_LocalToken(TOKEN))
+    pw = sync_playwright().start()
+    browser = pw.chromium.launch(executable_path=executable, args=CHROMIUM_FLAGS, headless=True)
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    try:
+        page.goto(ts.url)
+        take = page.get_by_role("button", name="Take control")
+        take.wait_for(timeout=60_000)
+        page.locator("xpath=//label[normalize-space()='Token']/following::input[1]").fill(TOKEN)
+        take.click()
+        wait_until(lambda: ts.app.gate.holder is not None, what="the page to take control")
+        yield ts, page
+    finally:
+        browser.close()
+        pw.stop()
+        ts.close()
+
+
+def test_page_loads_and_canvas_is_not_blank(live: tuple[TeachServer, Any]) -> None:
+    """The 3D canvas shows a scene: its pixels vary (a blank or failed WebGL canvas is one
+    colour) and it has many distinct colours (meshes, grid, circles)."""
+    from PIL import Image
+
+    _, page = live
+    time.sleep(1.0)  # let a few frames render
+    canvas = page.locator("canvas").first
+    box = canvas.bounding_box()
+    assert box is not None and box["width"] > 100 and box["height"] > 100
+    img = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"), dtype=float)
+    view = img[:, : int(img.shape[1] * 0.6)]  # left of the control panel
+    assert float(view.std()) > 10.0
+    colours = np.unique(view.reshape(-1, 3).astype(np.uint8), axis=0)
+    assert len(colours) > 200
+
+
+def _project(
+    eye: np.ndarray, R_world_cam: np.ndarray, fov_rad: float, p_world: np.ndarray, box: Any
+) -> tuple[float, float]:
+    """Pixel of a world point for a pinhole camera at ``eye`` with orientation ``R_world_cam``
+    (viser's camera axes: x right, y down, z forward; vertical field of view ``fov_rad``)."""
+    p_cam = R_world_cam.T @ (np.asarray(p_world) - eye)
+    f_px = (box["height"] / 2) / np.tan(fov_rad / 2)
+    return (
+        box["x"] + box["width"] / 2 + f_px * p_cam[0] / p_cam[2],
+        box["y"] + box["height"] / 2 + f_px * p_cam[1] / p_cam[2],
+    )
+
+
+def test_dragging_the_gizmo_moves_the_robot(live: tuple[TeachServer, Any]) -> None:
+    """A mouse drag on the gizmo's x arrow at the TCP sets the spring hand's target; the TCP
+    follows it (it moves along the target offset), and letting go releases the hand."""
+    from teachapp.webapp.app import GIZMO_SCALE
+
+    ts, page = live
+    ts.session.reset_protective_stop()
+    client = ts.server.get_clients()[ts.app.gate.holder]
+    eye = np.asarray(client.camera.position, dtype=float)  # as the browser reports it
+    w, x, y, z = (float(v) for v in client.camera.wxyz)
+    R_world_cam = pin.Quaternion(w, x, y, z).toRotationMatrix()
+    time.sleep(0.3)
+    box = page.locator("canvas").first.bounding_box()
+    tick = ts.session.view.latest
+    assert tick is not None
+    p0 = np.array(tick.tcp_position_world_m)
+    qx, qy, qz, qw = (float(v) for v in tick.tcp_quat_world_xyzw)
+    x_axis = pin.Quaternion(qw, qx, qy, qz).toRotationMatrix()[:, 0]
+    grabbed = None
+    for frac in (0.9, 0.85, 0.95, 0.8):
+        grab = p0 + x_axis * GIZMO_SCALE * frac
+        u, v = _project(eye, R_world_cam, client.camera.fov, grab, box)
+        page.mouse.move(u, v)
+        page.mouse.down()
+        for k in range(1, 11):
+            page.mouse.move(u - 5 * k, v + 2 * k)
+            time.sleep(0.03)
+        target = ts.session.hand.target(0.0)
+        if target is not None and np.linalg.norm(target[0] - p0) > 0.02:
+            grabbed = target[0] - p0
+            break
+        page.mouse.up()
+        time.sleep(0.2)
+    assert grabbed is not None, "no drag of the gizmo's translation arrow reached the server"
+    time.sleep(0.5)
+    tick = ts.session.view.latest
+    assert tick is not None
+    moved = np.array(tick.tcp_position_world_m) - p0
+    assert float(moved @ grabbed) > 0.5 * float(grabbed @ grabbed)
+    page.mouse.up()
+    wait_until(lambda: not ts.session.hand.holding, what="release at drag end")
+
+
+def test_keys_r_www_r_make_recording_with_three_waypoints(live: tuple[TeachServer, Any]) -> None:
+    """Pressing R, W three times, R in the page writes one recording with three waypoints."""
+    ts, page = live
+    before = set(ts.session.recordings_dir.glob("*.mcap"))
+    page.keyboard.press("r")
+    wait_until(lambda: ts.session.recording_path is not None, what="recording to start")
+    for k in range(3):
+        n = len(ts.session.waypoints)
+        time.sleep(ts.app.commands.debounce.window_s + 0.15)
+        page.keyboard.press("w")
+        wait_until(lambda n=n: len(ts.session.waypoints) == n + 1, what=f"waypoint {k + 1}")
+    time.sleep(ts.app.commands.debounce.window_s + 0.15)
+    page.keyboard.press("r")
+    wait_until(lambda: ts.session.recording_path is None, what="recording to stop")
+    (new,) = set(ts.session.recordings_dir.glob("*.mcap")) - before
+    assert len(load_recording(new).waypoints) == 3
+
+
+def test_closing_the_page_releases_the_hand(live: tuple[TeachServer, Any]) -> None:
+    """The holder's browser goes away while holding the hand: the hand is released, the robot
+    halted (zero joint speed) and control is free."""
+    ts, page = live
+    cid = ts.app.gate.holder
+    assert cid is not None
+    tick = ts.session.view.latest
+    assert tick is not None
+    ts.app.drag_hand(cid, np.array(tick.tcp_position_world_m) + DX, None, "start")
+    assert ts.session.hand.holding
+    page.close()
+    wait_until(lambda: not ts.session.hand.holding, timeout_s=5.0, what="release on disconnect")
+    assert ts.app.gate.holder is None
+    n = ts.session.view.n_ticks
+    wait_until(lambda: ts.session.view.n_ticks > n + 5, what="ticks")
+    tick = ts.session.view.latest
+    assert tick is not None and np.allclose(tick.qd_rad_s, 0.0)
