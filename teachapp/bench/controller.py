@@ -12,7 +12,9 @@ Prints (never asserts):
   same run: ``ArmKinematics.update`` alone and one ``np.linalg.solve`` of a 6×6;
 - one ControlLoop tick on the simulator (read, step, command, integrate, TickRecord);
 - the headless simulator's real-time factor at 500 Hz for the straight-pull scenario, without a
-  sink and with recording on (``DemoRecorder``, every tick, into a temporary directory).
+  sink and with recording on (``DemoRecorder``, every tick, into a temporary directory), runs
+  interleaved, median of several; with the CPU time of the whole process per simulated tick
+  (control and writer threads together: what bounds the factor, ≤ 100 µs for 20×).
 """
 
 from __future__ import annotations
@@ -93,8 +95,9 @@ def bench_step(n: int) -> None:
     )
 
 
-def _run_pull(record_dir: Path | None, seconds: float) -> tuple[float, float, str]:
-    """Headless straight-pull for ``seconds`` of simulated time; (sim s, wall s, note)."""
+def _run_pull(record_dir: Path | None, seconds: float) -> tuple[float, float, str, float]:
+    """Headless straight-pull for ``seconds`` of simulated time; (sim s, wall s, note, process
+    CPU time per simulated tick [µs], all threads, set-up excluded)."""
     from teachapp.scenarios.definitions import SCENARIOS
 
     desc = RobotDescription.named("chimera-ur10")
@@ -109,7 +112,7 @@ def _run_pull(record_dir: Path | None, seconds: float) -> tuple[float, float, st
         try:
             from teachapp.recording.writer import DemoRecorder
         except ModuleNotFoundError:
-            return math.nan, math.nan, "DemoRecorder not available"
+            return math.nan, math.nan, "DemoRecorder not available", math.nan
         recorder = DemoRecorder.create(
             record_dir / "bench.mcap", description=desc, params=params, task="bench"
         )
@@ -118,14 +121,16 @@ def _run_pull(record_dir: Path | None, seconds: float) -> tuple[float, float, st
     loop = ControlLoop(desc, params, sim, sinks=sinks)  # type: ignore[arg-type]
     loop.start()
     n = round(seconds / sim.period_s)
+    cpu0 = time.process_time()
     t0 = time.perf_counter()
     for _ in range(n):
         loop.tick()
     if recorder is not None:
         recorder.close()  # the writer thread's backlog belongs to the cost
     wall = time.perf_counter() - t0
+    cpu_us = (time.process_time() - cpu0) / n * 1e6
     loop.close()
-    return n * sim.period_s, wall, note
+    return n * sim.period_s, wall, note, cpu_us
 
 
 def bench_tick(n: int) -> None:
@@ -160,12 +165,26 @@ def run(quick: bool) -> None:
     bench_step(2_000 if quick else 20_000)
     bench_tick(1_000 if quick else 5_000)
     seconds = 2.0 if quick else 10.0
-    print(f"headless simulation at 500 Hz, straight-pull, {seconds:g} s simulated:")
-    sim_s, wall, note = _run_pull(None, seconds)
-    print(f"  {note:26s} {sim_s / wall:6.1f}x real time ({wall:.2f} s wall)")
-    with tempfile.TemporaryDirectory() as tmp:
-        sim_s, wall, note = _run_pull(Path(tmp), seconds)
-    if math.isnan(wall):
-        print(f"  recording: {note}")
-    else:
-        print(f"  {note:26s} {sim_s / wall:6.1f}x real time ({wall:.2f} s wall, incl. close)")
+    repeats = 1 if quick else 5
+    print(
+        f"headless simulation at 500 Hz, straight-pull, {seconds:g} s simulated, "
+        f"{repeats} run(s) each, interleaved (wall time incl. closing the file):"
+    )
+    runs: dict[str, list[tuple[float, float]]] = {}
+    for _ in range(repeats):
+        for record in (False, True):
+            with tempfile.TemporaryDirectory() as tmp:
+                sim_s, wall, note, cpu_us = _run_pull(Path(tmp) if record else None, seconds)
+            if math.isnan(wall):
+                print(f"  recording: {note}")
+                continue
+            runs.setdefault(note, []).append((sim_s / wall, cpu_us))
+    for note, values in runs.items():
+        factors = [f for f, _ in values]
+        cpus = [c for _, c in values]
+        print(
+            f"  {note:26s} median {float(np.median(factors)):6.1f}x real time "
+            f"(runs {min(factors):.1f}–{max(factors):.1f}x); process CPU per simulated tick "
+            f"median {float(np.median(cpus)):5.0f} µs (runs {min(cpus):.0f}–{max(cpus):.0f})"
+        )
+    print("  (20x real time = 100 µs of wall time per 2 ms tick)")

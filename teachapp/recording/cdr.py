@@ -194,3 +194,51 @@ class CdrReader:
     def header(self) -> tuple[int, str]:
         t_ns = self.time()
         return t_ns, self.string()
+
+
+class CdrLayout:
+    """A message whose strings and sequence lengths are fixed, compiled to one ``struct.Struct``.
+
+    Build it like a :class:`CdrWriter` (``writer`` writes the constant fields: frame and joint
+    names, counts, zero fields) and call :meth:`slot` where numbers go each time. :meth:`compile`
+    turns every run of constant bytes (the encapsulation header and alignment padding included)
+    into an ``Ns`` field: the whole message is then one ``Struct.pack(c0, v…, c1, v…, …)`` call,
+    with the constants (:attr:`consts`, in order) between the values of each slot.
+    """
+
+    __slots__ = ("_slots", "writer")
+
+    def __init__(self) -> None:
+        self.writer = CdrWriter()
+        self._slots: list[tuple[int, int, str]] = []
+
+    def slot(self, code: str, count: int = 1) -> None:
+        """``count`` values of the struct ``code`` (``d``, ``f``, ``?``, ``B``), aligned to their
+        size; ``"time"``: a builtin_interfaces/Time (int32 s, uint32 ns, two values)."""
+        if code == "time":
+            size, align, fmt = 8, 4, "iI"
+        else:
+            one = struct.calcsize("<" + code)
+            size, align, fmt = one * count, one, f"{count}{code}"
+        offset = self.writer.reserve(align, size)
+        self._slots.append((offset, size, fmt))
+
+    def compile(self) -> tuple[struct.Struct, tuple[bytes, ...]]:
+        """(the struct of the whole message, its constant runs in order)."""
+        template = self.writer.data()
+        fmt = ["<"]
+        consts: list[bytes] = []
+        pos = 0
+        for offset, size, code in self._slots:
+            if offset > pos:
+                fmt.append(f"{offset - pos}s")
+                consts.append(template[pos:offset])
+            fmt.append(code)
+            pos = offset + size
+        if pos < len(template):
+            fmt.append(f"{len(template) - pos}s")
+            consts.append(template[pos:])
+        packer = struct.Struct("".join(fmt))
+        if packer.size != len(template):  # cannot happen: the offsets come from the writer
+            raise RecordingError("CDR layout does not match its template")
+        return packer, tuple(consts)

@@ -19,7 +19,7 @@ import numpy as np
 
 from teachapp.errors import RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.recording.messages import Transform, yaw_quat_xyzw
+from teachapp.recording.messages import ArmEdge, Transform, yaw_quat_xyzw
 from teachapp.recording.topics import FRAME_BASE, FRAME_WORLD
 
 Quat = tuple[float, float, float, float]
@@ -120,12 +120,20 @@ class FrameTree:
             Transform(j.parent, j.child, j.xyz_m, j.quat_xyzw) for j in joints if j.name not in arm
         ]
         """Every other joint at its zero position (fixed joints are all a recording's URDF has)."""
-        self._axes = []
+        self._axes: list[tuple[float, ...]] = []
         for j in self.arm_joints:
             norm = math.sqrt(sum(c * c for c in j.axis))
             if norm == 0.0:
                 raise RecordingError(f"URDF joint {j.name!r} has a zero axis")
             self._axes.append(tuple(c / norm for c in j.axis))
+
+    @property
+    def arm_edges(self) -> list[ArmEdge]:
+        """The arm joints as the per-tick encoder takes them (origin, rotation, unit axis)."""
+        return [
+            ArmEdge(j.parent, j.child, j.xyz_m, j.quat_xyzw, (a[0], a[1], a[2]))
+            for j, a in zip(self.arm_joints, self._axes, strict=True)
+        ]
 
     def tick_transforms(
         self, base_pose_world: Sequence[float] | np.ndarray, q_rad: Sequence[float] | np.ndarray

@@ -36,16 +36,25 @@ import threading
 import time
 import weakref
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from itertools import chain
 from operator import attrgetter
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
 import numpy as np
+from mcap.data_stream import RecordBuilder
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from pydantic import BaseModel
+
+try:  # the chunk builder of mcap's writer (see TickAppender); its module is not public
+    from mcap._chunk_builder import ChunkBuilder
+except ImportError:  # pragma: no cover - another mcap
+    ChunkBuilder = None  # type: ignore[assignment,misc]
 
 from teachapp import __version__
 from teachapp.errors import InvalidInputError, RecordingError
@@ -97,21 +106,7 @@ DEFAULT_CHUNK_BYTES = 512 * 1024  # [B] a chunk also closes when it reaches this
 DEFAULT_MARKER_RATE_HZ = 10.0  # [Hz] rate of /teach/markers
 _POLL_S = 0.01  # [s] how often an idle writer thread looks at the queue
 _TICK_FIELDS = tuple(TickRecord.__dataclass_fields__)
-_FIXED_SIZES = (
-    ("q_rad", 6),
-    ("qd_rad_s", 6),
-    ("qd_cmd_rad_s", 6),
-    ("base_pose_world", 3),
-    ("base_twist_base", 2),
-    ("tcp_position_world_m", 3),
-    ("tcp_quat_world_xyzw", 4),
-    ("wrench_ext_base", 6),
-    ("wrench_feedback_base", 6),
-    ("wrench_spring_base", 6),
-    ("wrench_elbow_base", 6),
-    ("wrench_wrist_base", 6),
-    ("wrench_shoulder_base", 6),
-)
+_FIXED_SIZES = msg.TICK_ARRAYS
 _ARRAY_FIELDS = tuple(name for name, _ in _FIXED_SIZES)
 _SCALAR_FIELDS = tuple(name for name in _TICK_FIELDS if name not in _ARRAY_FIELDS)
 _ARRAY_SLICES = tuple(
@@ -121,6 +116,15 @@ _ARRAY_SLICES = tuple(
 _ARRAY_TOTAL = sum(n for _, n in _FIXED_SIZES)
 _get_arrays = attrgetter(*_ARRAY_FIELDS)
 _get_scalars = attrgetter(*_SCALAR_FIELDS)
+_MODE_INDEX = _SCALAR_FIELDS.index("mode")
+_TICK_TOPICS = (
+    TOPIC_TF,
+    TOPIC_JOINT_STATES,
+    TOPIC_ODOM,
+    TOPIC_WRENCH,
+    TOPIC_FEEDBACK_WRENCH,
+    TOPIC_STATE,
+)  # the order of TickEncoder.encode and of _write_tick
 MAX_T_NS = (2**31 - 1) * 1_000_000_000  # [ns] builtin_interfaces/Time has an int32 second
 MIN_T_NS = -(2**31) * 1_000_000_000
 
@@ -167,6 +171,132 @@ def snapshot_tick(tick: TickRecord) -> TickRecord:
     for name in _ARRAY_FIELDS:
         setattr(copy, name, np.array(getattr(tick, name), dtype=float))
     return copy
+
+
+class _PackedMessageIndex(MessageIndex):
+    """mcap's MessageIndex record written with one ``struct.pack`` (same bytes; mcap's own
+    writes two calls per message when the chunk closes)."""
+
+    def write(self, stream: RecordBuilder) -> None:
+        stream.start_record(Opcode.MESSAGE_INDEX)
+        stream.write2(self.channel_id)
+        stream.write4(len(self.records) * 16)
+        stream.write(struct.pack(f"<{2 * len(self.records)}Q", *chain.from_iterable(self.records)))
+        stream.finish_record()
+
+
+_MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
+_MESSAGE_FIXED = 2 + 4 + 8 + 8  # [B] record length of a Message without its data
+
+
+class TickAppender:
+    """Adds the messages of one tick to an mcap ``Writer`` in one go: what ``add_message``
+    does per message (the Message record into the open chunk, the chunk's message index, the
+    file statistics, closing a full chunk), for all of them at once.
+
+    The file is byte for byte the one ``add_message`` writes (tests compare them). mcap's
+    writer has no public call for this: the appender uses its chunk builder and statistics and
+    checks their shape first; with another mcap, or without chunking, :attr:`fast` is False
+    and every message goes through ``add_message``. A tick whose messages would cross the chunk
+    size also goes message by message (the chunk then closes where mcap closes it).
+    :meth:`add_records` takes the records ready-made (:meth:`TickEncoder.encode_records`).
+    """
+
+    def __init__(self, writer: McapWriter) -> None:
+        self._writer = writer
+        chunk = getattr(writer, "_Writer__chunk_builder", None)
+        stats = getattr(writer, "_Writer__statistics", None)
+        chunk_size = getattr(writer, "_Writer__chunk_size", None)
+        finalize = getattr(writer, "_Writer__maybe_finalize_chunk", None)
+        self.fast = (
+            ChunkBuilder is not None
+            and isinstance(chunk, ChunkBuilder)
+            and isinstance(getattr(chunk, "record_writer", None), RecordBuilder)
+            and isinstance(getattr(chunk, "message_indices", None), dict)
+            and isinstance(getattr(chunk, "num_messages", None), int)
+            and isinstance(getattr(stats, "channel_message_counts", None), dict)
+            and isinstance(getattr(stats, "message_count", None), int)
+            and isinstance(chunk_size, int)
+            and callable(finalize)
+        )
+        self._chunk: Any = chunk
+        self._stats: Any = stats
+        self._chunk_size = chunk_size if isinstance(chunk_size, int) else 0
+        self._finalize: Any = finalize
+
+    def add_records(
+        self, t_ns: int, sequence: int, blob: bytes, layout: msg.TickRecordsLayout
+    ) -> None:
+        """Add the six Message records of :meth:`TickEncoder.encode_records` (``blob``, made
+        for this writer's channel ids with ``sequence`` and log time ``t_ns`` [ns])."""
+        if self.fast:
+            start = self._chunk.count
+            limit = self._chunk_size
+            for offset in layout.offsets[1:]:
+                if start + offset > limit:  # add_message would close the chunk in the tick
+                    break
+            else:
+                offsets = [start + offset for offset in layout.offsets]
+                self._append(t_ns, layout.channels, offsets, blob)
+                return
+        self.add(t_ns, sequence, tuple(zip(layout.channels, layout.payloads(blob), strict=True)))
+
+    def add(self, t_ns: int, sequence: int, messages: Sequence[tuple[int, bytes]]) -> None:
+        """Add (channel id, data) messages, all with log and publish time ``t_ns`` [ns]."""
+        if self.fast:
+            end = self._chunk.count
+            parts: list[bytes] = []
+            offsets: list[int] = []
+            pack = _MESSAGE_HEADER.pack
+            for channel, data in messages:
+                if end > self._chunk_size:  # add_message would close the chunk here
+                    break
+                offsets.append(end)
+                parts.append(pack(0x05, _MESSAGE_FIXED + len(data), channel, sequence, t_ns, t_ns))
+                parts.append(data)
+                end += 9 + _MESSAGE_FIXED + len(data)
+            else:
+                channels = [channel for channel, _ in messages]
+                self._append(t_ns, channels, offsets, b"".join(parts))
+                return
+        add = self._writer.add_message
+        for channel, data in messages:
+            add(channel, log_time=t_ns, data=data, publish_time=t_ns, sequence=sequence)
+        if self.fast:  # indices mcap opened in a new chunk: write them with one pack too
+            indices = self._chunk.message_indices
+            for channel, _ in messages:
+                index = indices.get(channel)
+                if index is not None and type(index) is MessageIndex:
+                    indices[channel] = _PackedMessageIndex(index.channel_id, index.records)
+
+    def _append(
+        self, t_ns: int, channels: Sequence[int], offsets: Sequence[int], blob: bytes
+    ) -> None:
+        """Messages of ``channels`` whose records start at ``offsets`` of the chunk: their
+        records (``blob``), their index entries, the statistics; the chunk closes if full."""
+        chunk, stats = self._chunk, self._stats
+        if stats.message_count == 0:
+            stats.message_start_time = t_ns
+        else:
+            stats.message_start_time = min(t_ns, stats.message_start_time)
+        stats.message_end_time = max(t_ns, stats.message_end_time)
+        if chunk.num_messages == 0:
+            chunk.message_start_time = t_ns
+        else:
+            chunk.message_start_time = min(chunk.message_start_time, t_ns)
+        chunk.message_end_time = max(chunk.message_end_time, t_ns)
+        counts = stats.channel_message_counts
+        indices = chunk.message_indices
+        for channel, offset in zip(channels, offsets, strict=True):
+            counts[channel] += 1
+            index = indices.get(channel)
+            if not index:
+                index = indices[channel] = _PackedMessageIndex(channel_id=channel, records=[])
+            index.records.append((t_ns, offset))
+        stats.message_count += len(channels)
+        chunk.num_messages += len(channels)
+        chunk.record_writer.write(blob)
+        self._finalize()
 
 
 def _radius(params: BaseModel | None, names: tuple[str, ...], default_m: float) -> float:
@@ -337,6 +467,11 @@ class DemoRecorder:
         self._writer = McapWriter(stream, chunk_size=chunk_bytes, compression=CompressionType.ZSTD)
         self._writer.start(profile=PROFILE, library=f"teachapp/{__version__}")
         self._channels = register_topics(self._writer)
+        self._appender = TickAppender(self._writer)
+        self._tick_channels = tuple(self._channels[topic] for topic in _TICK_TOPICS)
+        self._enc_tick = msg.TickEncoder(
+            self._joint_names, self._frames.arm_edges, self._tick_channels
+        )
         for name, data in metadata.items():
             self._writer.add_metadata(name, data)
         self._writer.flush()
@@ -562,7 +697,7 @@ class DemoRecorder:
             kind, item = queue.popleft()
             try:
                 if kind == _KIND_PACKED_TICK:
-                    self._write_tick(unpack_tick(*item))
+                    self._write_packed_tick(*item)
                 elif kind == _KIND_TICK:
                     self._write_tick(item)
                 elif kind == _KIND_EVENT:
@@ -642,11 +777,8 @@ class DemoRecorder:
             )
         )
 
-    def _write_tick(self, tick: TickRecord) -> None:
-        t = _check_time(tick.t_ns)
-        for name, n in _FIXED_SIZES:
-            if getattr(tick, name).shape != (n,):
-                raise ValueError(f"{name} has shape {getattr(tick, name).shape}, expected ({n},)")
+    def _before_tick(self, t: int) -> None:
+        """The latched topics before the first tick; the report of ticks dropped so far."""
         if not self._latched_written:
             self._start(t)
         if self.dropped_ticks > self._dropped_reported:
@@ -660,6 +792,28 @@ class DemoRecorder:
                     f"recording queue full: {lost} ticks dropped (the writer fell behind)",
                 )
             )
+
+    def _write_packed_tick(self, flat: np.ndarray, scalars: tuple[Any, ...]) -> None:
+        """A tick as :func:`pack_tick` copied it: the per-tick messages in one pack each
+        (:class:`~teachapp.recording.messages.TickEncoder`), no TickRecord on the way."""
+        t = _check_time(scalars[0])
+        encoded = self._enc_tick.encode_records(t, self._seq + 1, flat.tolist(), scalars)
+        if encoded is None:  # more (mode, fault) pairs than compiled layouts
+            self._write_tick(unpack_tick(flat, scalars))
+            return
+        self._before_tick(t)
+        self._seq += 1
+        blob, layout = encoded
+        self._appender.add_records(t if t > 0 else 0, self._seq, blob, layout)
+        self._unflushed = True
+        self._after_tick(t, scalars[_MODE_INDEX], flat, scalars)
+
+    def _write_tick(self, tick: TickRecord) -> None:
+        t = _check_time(tick.t_ns)
+        for name, n in _FIXED_SIZES:
+            if getattr(tick, name).shape != (n,):
+                raise ValueError(f"{name} has shape {getattr(tick, name).shape}, expected ({n},)")
+        self._before_tick(t)
         transforms = self._frames.tick_transforms(tick.base_pose_world, tick.q_rad)
         payloads = (
             (TOPIC_TF, self._enc_tf.encode(t, transforms)),
@@ -674,17 +828,27 @@ class DemoRecorder:
         add = self._add
         for topic, data in payloads:
             add(topic, t, data, seq)
+        self._after_tick(t, tick.mode, tick)
+
+    def _after_tick(
+        self, t: int, mode: str, tick: TickRecord | np.ndarray, scalars: tuple[Any, ...] = ()
+    ) -> None:
+        """The markers when due (``tick`` a TickRecord, or a packed vector and ``scalars``),
+        the counters and the time per mode."""
         if self._marker_period_ns and (
             self._last_marker_ns is None or t - self._last_marker_ns >= self._marker_period_ns
         ):
             self._last_marker_ns = t
-            add(TOPIC_MARKERS, t, msg.encode_marker_array(t, self._markers.build(tick)))
+            record = tick if isinstance(tick, TickRecord) else unpack_tick(tick, scalars)
+            self._add(TOPIC_MARKERS, t, msg.encode_marker_array(t, self._markers.build(record)))
         self.ticks_written += 1
         if self._last_mode is not None:
-            mode, t_prev = self._last_mode
-            self._mode_time_ns[mode] = self._mode_time_ns.get(mode, 0) + max(t - t_prev, 0)
-        self._mode_time_ns.setdefault(tick.mode, 0)
-        self._last_mode = (tick.mode, t)
+            prev_mode, t_prev = self._last_mode
+            self._mode_time_ns[prev_mode] = self._mode_time_ns.get(prev_mode, 0) + max(
+                t - t_prev, 0
+            )
+        self._mode_time_ns.setdefault(mode, 0)
+        self._last_mode = (mode, t)
         self._last_t_ns = max(self._last_t_ns, t)
 
     def _write_event(self, event: EventRecord) -> None:

@@ -129,6 +129,7 @@ class SimulatedChimera(RobotBackend):
         self._qd_max_list = [float(v) for v in desc.arm.qd_max_rad_s]
         self._rng = np.random.default_rng(self.config.seed)
         self._bias = np.array(self.config.sensor_bias_sensor, dtype=float)
+        self._has_bias = bool(np.any(self._bias != 0.0))
         self.operator: OperatorModel = operator or NoHand()
         self._connected = False
         q0 = start_pose_behind(desc) if q0_rad is None else q0_rad
@@ -192,16 +193,17 @@ class SimulatedChimera(RobotBackend):
 
     def send_command(self, command: RobotCommand) -> RobotCommand:
         self._require_connected()
-        qd_list = [float(v) for v in np.asarray(command.qd_rad_s, dtype=float).reshape(6)]
+        qd_list: list[float] = np.asarray(command.qd_rad_s, dtype=float).reshape(6).tolist()
         v, w = float(command.base_v_m_s), float(command.base_omega_rad_s)
         if not self._stop:
             if not math.isfinite(sum(qd_list) + v + w):  # NaN/inf anywhere poisons the sum
                 self._raise_stop("non-finite velocity command")
             else:
-                worst, k = max(
-                    (abs(x) / m, i)
-                    for i, (x, m) in enumerate(zip(qd_list, self._qd_max_list, strict=True))
-                )
+                worst, k = -1.0, 0
+                for i, (x, m) in enumerate(zip(qd_list, self._qd_max_list, strict=True)):
+                    ratio = abs(x) / m
+                    if ratio >= worst:  # >=: the last of equal ratios, like max((r, i))
+                        worst, k = ratio, i
                 if worst > 1.0:
                     self._raise_stop(
                         f"joint {k + 1} speed {abs(qd_list[k]):.2f} rad/s over its limit "
@@ -251,10 +253,13 @@ class SimulatedChimera(RobotBackend):
     def _integrate(self, applied: RobotCommand) -> None:
         dt = self._dt_s
         self._qd = applied.qd_rad_s
-        self._q = self._q + self._qd * dt
-        self._q_list = self._q.tolist()
+        # q ← q + q̇ dt on floats (the same IEEE operations as on the arrays, fewer calls).
+        self._q_list = [
+            q + qd * dt for q, qd in zip(self._q_list, applied.qd_rad_s.tolist(), strict=True)
+        ]
+        self._q = np.array(self._q_list)
         v, w = applied.base_v_m_s, applied.base_omega_rad_s
-        x, y, th = float(self._base[0]), float(self._base[1]), float(self._base[2])
+        x, y, th = self._base.tolist()
         if abs(w) > 1e-9:
             th1 = th + w * dt
             x += v / w * (math.sin(th1) - math.sin(th))
@@ -282,7 +287,7 @@ class SimulatedChimera(RobotBackend):
         self._sample_sensor()
 
     def _singularity_metrics(self) -> tuple[float, float, float]:
-        q = self._q
+        q = self._q_list
         arm = self.desc.arm
         s = (
             arm.a2 * math.cos(q[1])
@@ -298,35 +303,48 @@ class SimulatedChimera(RobotBackend):
         f_S = R_BSᵀ f_B,  τ_S = R_BSᵀ (τ_B + (p_E − p_S) × f_B)
         """
         pin.framesForwardKinematics(self._model, self._data, self._q)
-        tcp = self._data.oMf[self._tcp_id]
-        sensor = self._data.oMf[self._sensor_id]
+        oMf = self._data.oMf
+        # `.homogeneous` is one accessor call per frame; its rows as floats.
+        (r00, r01, r02, ex), (r10, r11, r12, ey), (r20, r21, r22, ez), _ = oMf[
+            self._tcp_id
+        ].homogeneous.tolist()
+        (s00, s01, s02, sx), (s10, s11, s12, sy), (s20, s21, s22, sz), _ = oMf[
+            self._sensor_id
+        ].homogeneous.tolist()
         x_b, y_b, th = self._base.tolist()
         c, s = math.cos(th), math.sin(th)
-        R_wb = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
-        pe = tcp.translation
-        ex, ey, ez = float(pe[0]), float(pe[1]), float(pe[2])
         self._p_tcp_world = np.array([x_b + c * ex - s * ey, y_b + s * ex + c * ey, ez])
-        self._R_world_tcp = R_wb @ tcp.rotation
+        self._R_world_tcp = np.array(  # R_WB · R_BE, R_WB a rotation about z by θ
+            [
+                [c * r00 - s * r10, c * r01 - s * r11, c * r02 - s * r12],
+                [s * r00 + c * r10, s * r01 + c * r11, s * r02 + c * r12],
+                [r20, r21, r22],
+            ]
+        )
         w_world = np.asarray(
             self.operator.wrench_world(self.t_s, self._p_tcp_world, self._R_world_tcp),
             dtype=float,
         )
-        wx, wy, wz, tx, ty, tz = w_world.tolist()
+        wx, wy, wz, tx, ty, tz = w_world.reshape(6).tolist()
         # Into Σ_B (rotation about z by −θ), then the moment about the sensor origin:
         # τ_S = τ_E + (p_E − p_S) × f.
         fx, fy = c * wx + s * wy, -s * wx + c * wy
         taux, tauy = c * tx + s * ty, -s * tx + c * ty
-        ps = sensor.translation
-        dx, dy, dz = ex - float(ps[0]), ey - float(ps[1]), ez - float(ps[2])
-        f_tau_base = np.array(
+        dx, dy, dz = ex - sx, ey - sy, ez - sz
+        mx, my, mz = taux + dy * wz - dz * fy, tauy + dz * fx - dx * wz, tz + dx * fy - dy * fx
+        # Into Σ_S: R_BSᵀ f and R_BSᵀ τ.
+        wrench = np.array(
             [
-                [fx, taux + dy * wz - dz * fy],
-                [fy, tauy + dz * fx - dx * wz],
-                [wz, tz + dx * fy - dy * fx],
+                s00 * fx + s10 * fy + s20 * wz,
+                s01 * fx + s11 * fy + s21 * wz,
+                s02 * fx + s12 * fy + s22 * wz,
+                s00 * mx + s10 * my + s20 * mz,
+                s01 * mx + s11 * my + s21 * mz,
+                s02 * mx + s12 * my + s22 * mz,
             ]
         )
-        in_sensor = sensor.rotation.T @ f_tau_base  # (3, 2): f_S | τ_S
-        wrench = in_sensor.T.reshape(6) + self._bias
+        if self._has_bias:
+            wrench += self._bias
         if self.config.sensor_noise_n > 0.0:
             sigma = self.config.sensor_noise_n
             wrench += self._rng.normal(0.0, 1.0, 6) * np.array([sigma] * 3 + [0.1 * sigma] * 3)

@@ -186,12 +186,13 @@ class ControlLoop:
         applied: RobotCommand,
         fault: str,
     ) -> TickRecord:
-        x, y, th = (float(v) for v in state.base_pose_world)
+        base_pose = np.array(state.base_pose_world, dtype=float)  # a backend may reuse buffers
+        x, y, th = base_pose.tolist()
         c, s = math.cos(th), math.sin(th)
         ex, ey, ez = kin.p_ee_base_m.tolist()
         p_world = np.array([x + c * ex - s * ey, y + s * ex + c * ey, ez])
         # q_world = q_z(θ) ⊗ q_base_ee, quaternion (x, y, z, w).
-        xb, yb, zb, wb = pin.Quaternion(kin.R_base_ee).coeffs().tolist()
+        xb, yb, zb, wb = quat_xyzw_of_matrix(kin.R_base_ee.tolist())
         cz, sz = math.cos(0.5 * th), math.sin(0.5 * th)
         quat_xyzw = np.array(
             [cz * xb - sz * yb, cz * yb + sz * xb, cz * zb + sz * wb, cz * wb - sz * zb]
@@ -201,7 +202,7 @@ class ControlLoop:
             q_rad=np.array(state.q_rad, dtype=float),  # copies: a backend may reuse buffers
             qd_rad_s=np.array(applied.qd_rad_s, dtype=float),
             qd_cmd_rad_s=np.array(qd_cmd, dtype=float),
-            base_pose_world=np.array(state.base_pose_world, dtype=float),
+            base_pose_world=base_pose,
             base_twist_base=np.array([applied.base_v_m_s, applied.base_omega_rad_s]),
             tcp_position_world_m=p_world,
             tcp_quat_world_xyzw=quat_xyzw,
@@ -311,6 +312,35 @@ class ControlLoop:
         self.recent_events.append(event)
         for sink in self._sinks:
             sink.log_event(event)
+
+
+def quat_xyzw_of_matrix(R: list[list[float]]) -> tuple[float, float, float, float]:
+    """Unit quaternion (x, y, z, w) of a rotation matrix (rows as lists of floats).
+
+    Eigen's (and so ``pin.Quaternion(R)``'s) algorithm, on plain floats: from the trace when it
+    is positive, else from the largest diagonal entry (Shepperd). ``pin.Quaternion(R)`` itself
+    costs more and, with pin 4.1, leaks 80 B per call (``docs/safety.md``).
+    """
+    trace = R[0][0] + R[1][1] + R[2][2]
+    if trace > 0.0:
+        t = math.sqrt(trace + 1.0)
+        w = 0.5 * t
+        t = 0.5 / t
+        return ((R[2][1] - R[1][2]) * t, (R[0][2] - R[2][0]) * t, (R[1][0] - R[0][1]) * t, w)
+    i = 0
+    if R[1][1] > R[0][0]:
+        i = 1
+    if R[2][2] > R[i][i]:
+        i = 2
+    j = (i + 1) % 3
+    k = (j + 1) % 3
+    t = math.sqrt(R[i][i] - R[j][j] - R[k][k] + 1.0)
+    q = [0.0, 0.0, 0.0]
+    q[i] = 0.5 * t
+    t = 0.5 / t
+    q[j] = (R[j][i] + R[i][j]) * t
+    q[k] = (R[k][i] + R[i][k]) * t
+    return (q[0], q[1], q[2], (R[k][j] - R[j][k]) * t)
 
 
 def _rot_z(angle_rad: float) -> Array:
