@@ -154,3 +154,19 @@ def test_runner_loop_moves_a_commanded_robot() -> None:
         runner.stop()
     tick = runner.latest_tick
     assert tick is not None and tick.tcp_position_world_m[0] < p0[0] - 0.01
+
+
+def test_reset_stats_restarts_the_count_and_the_thread_is_exposed() -> None:
+    """reset_stats() forgets start-up ticks; the control thread is visible while running."""
+    runner = RealtimeRunner(make_loop(), rate_hz=500.0)
+    assert runner.thread is None
+    runner.start()
+    try:
+        assert runner.thread is not None and runner.thread.name == "teachapp-control"
+        assert wait_for(lambda: runner.stats().ticks >= 20)
+        before = runner.stats().ticks
+        runner.reset_stats()
+        assert runner.stats().ticks < before
+    finally:
+        runner.stop()
+    assert runner.thread is None

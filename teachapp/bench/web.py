@@ -57,17 +57,7 @@ def _chromium() -> str | None:
 
 def _reset_stats(runner: Any) -> None:
     """Restart the runner's jitter statistics (so start-up is not measured)."""
-    reset = getattr(runner, "reset_stats", None)
-    if callable(reset):
-        reset()
-        return
-    with runner._stats_lock:  # the runner has no public reset (yet)
-        runner._ticks = 0
-        runner._missed = 0
-        runner._lateness_max_ns = 0
-        runner._periods[:] = 0.0
-        runner._lateness[:] = 0.0
-        runner._durations[:] = 0.0
+    runner.reset_stats()
 
 
 def _jitter_line(name: str, st: Any) -> str:

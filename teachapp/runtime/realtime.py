@@ -129,6 +129,21 @@ class RealtimeRunner:
     def running(self) -> bool:
         return self._thread is not None and self._thread.is_alive()
 
+    @property
+    def thread(self) -> threading.Thread | None:
+        """The control thread while running (e.g. to raise its scheduling priority)."""
+        return self._thread
+
+    def reset_stats(self) -> None:
+        """Restart the jitter statistics (so that start-up is not measured)."""
+        with self._stats_lock:
+            self._ticks = 0
+            self._missed = 0
+            self._lateness_max_ns = 0
+            self._periods[:] = 0.0
+            self._lateness[:] = 0.0
+            self._durations[:] = 0.0
+
     def start(self) -> None:
         """Start ticking (the loop's backend must be connected)."""
         if self.running:

@@ -122,7 +122,7 @@ class TeachSession:
         self.loop.start()
         self.runner.start()
         self._started = True
-        self.realtime_priority = raise_thread_priority(getattr(self.runner, "_thread", None))
+        self.realtime_priority = raise_thread_priority(self.runner.thread)
 
     def _call(self, fn: Any, timeout_s: float = CALL_TIMEOUT_S) -> Any:
         """Run ``fn(loop)`` on the control thread and wait for its result."""
