@@ -194,6 +194,7 @@ def run(quick: bool) -> None:
             frames0, t0 = ts.app.stats.frames, time.perf_counter()
             latencies: list[float] = []
             server_part: list[float] = []
+            page_round_trips: list[float] = []
             callback_times: list[float] = []
             handler = ts.app.commands.handlers["waypoint"]
 
@@ -208,6 +209,10 @@ def run(quick: bool) -> None:
                 now = time.perf_counter()
                 if len(latencies) < n_keys and now >= t_next:
                     n = len(ts.session.view.waypoint_times)
+                    # Baseline: how long the headless browser takes to answer at all.
+                    t_eval = time.perf_counter()
+                    page.evaluate("0")
+                    page_round_trips.append(time.perf_counter() - t_eval)
                     t_press = time.perf_counter()
                     page.keyboard.press("w")
                     if _wait(lambda n=n: len(ts.session.view.waypoint_times) > n, 2.0):
@@ -259,6 +264,13 @@ def run(quick: bool) -> None:
                 f"{'  of which on the server':<28} median {statistics.median(srv):.1f} ms  "
                 f"max {srv[-1]:.1f} ms (command callback → stored on the control thread); "
                 "the rest is the browser and the websocket"
+            )
+        if page_round_trips:
+            rt = sorted(v * 1e3 for v in page_round_trips)
+            print(
+                f"{'  baseline: page round trip':<28} median {statistics.median(rt):.1f} ms  "
+                f"max {rt[-1]:.1f} ms (playwright evaluate('0'): the browser's own "
+                "responsiveness while it renders in software)"
             )
     else:
         print("key W → waypoint stored: no press reached the server")
