@@ -30,10 +30,12 @@ from mcap_ros2.decoder import DecoderFactory
 from teachapp.control.params import ControllerParams
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording import messages as msg
-from teachapp.recording.frames import FrameTree, robot_urdf_for
+from teachapp.recording.frames import FrameTree, quat_mul, robot_urdf_for
+from teachapp.recording.mcap_append import TickAppender
 from teachapp.recording.msgdefs import full_definition
 from teachapp.recording.records import TickRecord
 from teachapp.recording.synthetic import synthetic_tick
+from teachapp.recording.tick_encoding import TickEncoder, pack_tick
 from teachapp.recording.topics import (
     FRAME_BASE,
     TOPIC_FEEDBACK_WRENCH,
@@ -43,7 +45,7 @@ from teachapp.recording.topics import (
     TOPIC_TF,
     TOPIC_WRENCH,
 )
-from teachapp.recording.writer import DemoRecorder, TickAppender, pack_tick
+from teachapp.recording.writer import DemoRecorder
 from teachapp.runtime.loop import quat_xyzw_of_matrix
 
 DESC = RobotDescription.named("chimera-ur10")
@@ -97,7 +99,7 @@ def _plain(t_ns: int, tick: TickRecord) -> tuple[bytes, ...]:
     )
 
 
-def _fast(encoder: msg.TickEncoder, tick: TickRecord) -> tuple[bytes, ...]:
+def _fast(encoder: TickEncoder, tick: TickRecord) -> tuple[bytes, ...]:
     packed = pack_tick(tick)
     assert packed is not None
     out = encoder.encode(int(tick.t_ns), packed[0].tolist(), packed[1])
@@ -130,7 +132,7 @@ def test_tick_encoder_writes_the_bytes_of_the_field_by_field_encoders(tick: Tick
     """/joint_states, /odom, /wrench, /teach/feedback_wrench and /teach/state are byte for byte
     the plain encoders' for any tick (NaN, ±inf, any mode); /tf has the same layout, frames,
     stamps and translations, and quaternions within 1e-15 (a different rounding order)."""
-    encoder = msg.TickEncoder(NAMES, FRAMES.arm_edges)
+    encoder = TickEncoder(NAMES, FRAMES.arm_edges)
     if (
         not np.isfinite([*tick.q_rad, tick.base_pose_world[2]]).all()
         and not np.isnan([*tick.q_rad, tick.base_pose_world[2]]).any()
@@ -148,7 +150,7 @@ def test_tick_encoder_writes_the_bytes_of_the_field_by_field_encoders(tick: Tick
 def test_tick_encoder_compiles_a_layout_per_mode_and_fault_and_stops_at_the_cap() -> None:
     """Each (mode, fault) pair gets its own layout with the right strings; past the cap the
     encoder returns None (the recorder then encodes field by field) instead of growing."""
-    encoder = msg.TickEncoder(NAMES, FRAMES.arm_edges)
+    encoder = TickEncoder(NAMES, FRAMES.arm_edges)
     tick = synthetic_tick(3)
     results = []
     for k in range(80):
@@ -170,7 +172,7 @@ def test_mcap_ros2_decodes_the_fast_messages_to_the_tick(tick: TickRecord) -> No
     """mcap_ros2's decoder (its own CDR reader and msg parser) reads every fast-encoded message
     back to the tick's values: stamps, joint names, q, q̇, base pose and twist, wrenches, mode,
     flags and the 38 numbers of ControllerState; /tf joint rotations are origin · Rot(z, q)."""
-    encoder = msg.TickEncoder(NAMES, FRAMES.arm_edges)
+    encoder = TickEncoder(NAMES, FRAMES.arm_edges)
     tf, js, odom, wrench, feedback, state = _fast(encoder, tick)
     factory = DecoderFactory()
 
@@ -234,7 +236,7 @@ def test_mcap_ros2_decodes_the_fast_messages_to_the_tick(tick: TickRecord) -> No
     assert len(m.transforms) == 7
     for edge, tr, q_rad in zip(FRAMES.arm_edges, m.transforms[1:], tick.q_rad, strict=True):
         r = tr.transform.rotation
-        want = msg._quat_mul_xyzw(
+        want = quat_mul(
             edge.quat_xyzw,
             (*(a * math.sin(0.5 * q_rad) for a in edge.axis), math.cos(0.5 * q_rad)),
         )
@@ -283,7 +285,7 @@ def _tick_file(fast: bool, chunk_bytes: int) -> bytes:
     writer.start("ros2", "test")
     schema = writer.register_schema("x", "ros2msg", b"")
     channels = [writer.register_channel(f"/t{i}", "cdr", schema) for i in range(6)]
-    encoder = msg.TickEncoder(NAMES, FRAMES.arm_edges, channels)
+    encoder = TickEncoder(NAMES, FRAMES.arm_edges, channels)
     appender = TickAppender(writer)
     assert appender.fast
     for k in range(700):

@@ -17,11 +17,12 @@ import pytest
 from teachapp.control.params import ControllerParams
 from teachapp.errors import RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.recording.metadata import META_SUMMARY
 from teachapp.recording.paths import find_leftover_parts
 from teachapp.recording.reader import load_recording
 from teachapp.recording.recover import recover
 from teachapp.recording.synthetic import synthetic_tick, synthetic_waypoint
-from teachapp.recording.writer import META_SUMMARY, DemoRecorder
+from teachapp.recording.writer import DemoRecorder
 
 DESC = RobotDescription.named("chimera-ur10")
 

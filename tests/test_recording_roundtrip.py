@@ -14,10 +14,11 @@ from hypothesis import strategies as st
 
 from teachapp.control.params import ControllerParams
 from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.recording.metadata import META_PARAMS, META_ROBOT, META_SESSION
 from teachapp.recording.reader import load_recording
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord
 from teachapp.recording.synthetic import synthetic_tick, synthetic_waypoint
-from teachapp.recording.writer import META_PARAMS, META_ROBOT, META_SESSION, DemoRecorder
+from teachapp.recording.writer import DemoRecorder
 
 DESC = RobotDescription.named("chimera-ur10")
 
@@ -221,19 +222,20 @@ def test_unencodable_records_are_skipped_and_reported(tmp_path: Path) -> None:
 def test_templates_encode_like_the_field_by_field_encoders(tick: TickRecord) -> None:
     """The per-tick message templates produce byte for byte what the plain CDR encoders do."""
     from teachapp.recording import messages as msg
+    from teachapp.recording import tick_encoding as enc
     from teachapp.recording.frames import FrameTree, robot_urdf_for
 
     names = list(DESC.arm.joint_names)
     frames = FrameTree(robot_urdf_for(DESC)[0], names)
     tfs = frames.tick_transforms(tick.base_pose_world, tick.q_rad)
     t = tick.t_ns
-    assert msg.TfEncoder([(x.parent, x.child) for x in tfs]).encode(t, tfs) == msg.encode_tf(t, tfs)
-    assert msg.JointStateEncoder(names).encode(t, tick) == msg.encode_joint_state(t, names, tick)
-    assert msg.OdometryEncoder().encode(t, tick) == msg.encode_odometry(t, tick)
-    assert msg.WrenchStampedEncoder("base").encode(
+    assert enc.TfEncoder([(x.parent, x.child) for x in tfs]).encode(t, tfs) == msg.encode_tf(t, tfs)
+    assert enc.JointStateEncoder(names).encode(t, tick) == msg.encode_joint_state(t, names, tick)
+    assert enc.OdometryEncoder().encode(t, tick) == msg.encode_odometry(t, tick)
+    assert enc.WrenchStampedEncoder("base").encode(
         t, tick.wrench_ext_base
     ) == msg.encode_wrench_stamped(t, "base", tick.wrench_ext_base)
-    assert msg.ControllerStateEncoder().encode(t, tick) == msg.encode_controller_state(t, tick)
+    assert enc.ControllerStateEncoder().encode(t, tick) == msg.encode_controller_state(t, tick)
 
 
 def test_info_index_reader_agrees_with_a_full_decode(tmp_path: Path) -> None:

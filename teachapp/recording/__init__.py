@@ -8,6 +8,9 @@
 - ``info``      the fast overview of ``teachapp info`` (summary and index)
 - ``export``    waypoints as JSON, CSV, URScript
 - ``rosbag2``   an optional rosbag2 metadata.yaml
+- ``metadata``  the metadata records (names, the ones a recording starts with)
+- ``tick_encoding``  the per-tick messages encoded fast (templates, packed tick, TickEncoder)
+- ``mcap_append``    a tick's MCAP Message records appended to the open chunk at once
 - ``topics``, ``messages``, ``cdr``, ``msgdefs``, ``frames``, ``markers``, ``scan``, ``index``:
   the file format (``docs/recording-format.md``)
 """

@@ -25,8 +25,17 @@ _U32 = struct.Struct("<I")
 _I32 = struct.Struct("<i")
 _F64 = struct.Struct("<d")
 _F32 = struct.Struct("<f")
-_TIME = struct.Struct("<iI")
 _ZEROS = bytes(8)
+
+# Runs of fields that the per-tick message templates pack and the fast decoders unpack in one
+# call (:mod:`teachapp.recording.tick_encoding`, :mod:`teachapp.recording.messages`).
+TIME_STRUCT = struct.Struct("<iI")  # builtin_interfaces/Time: int32 sec, uint32 nanosec
+BOOL3_STRUCT = struct.Struct("<3?")
+F64X4_STRUCT = struct.Struct("<4d")
+F64X5_STRUCT = struct.Struct("<5d")
+F64X6_STRUCT = struct.Struct("<6d")
+F64X7_STRUCT = struct.Struct("<7d")
+F64X38_STRUCT = struct.Struct("<38d")
 
 
 class CdrWriter:
@@ -106,7 +115,7 @@ class CdrWriter:
         """builtin_interfaces/Time (int32 sec, uint32 nanosec) from nanoseconds."""
         sec, nanosec = divmod(int(t_ns), 1_000_000_000)
         self._align(4)
-        self._buf += _TIME.pack(sec, nanosec)
+        self._buf += TIME_STRUCT.pack(sec, nanosec)
 
     def header(self, t_ns: int, frame_id: str) -> None:
         """std_msgs/Header."""
@@ -188,7 +197,7 @@ class CdrReader:
 
     def time(self) -> int:
         self._align(4)
-        sec, nanosec = _TIME.unpack(self._take(8))
+        sec, nanosec = TIME_STRUCT.unpack(self._take(8))
         return int(sec) * 1_000_000_000 + int(nanosec)
 
     def header(self) -> tuple[int, str]:

@@ -18,10 +18,10 @@ from mcap.reader import make_reader
 from teachapp.errors import RecordingError
 from teachapp.recording import messages as msg
 from teachapp.recording.index import iter_indexed_messages
+from teachapp.recording.metadata import META_SESSION, META_SUMMARY
 from teachapp.recording.records import EventRecord, WaypointRecord
 from teachapp.recording.scan import check_magic, open_recording
 from teachapp.recording.topics import TOPIC_EVENTS, TOPIC_STATE, TOPIC_WAYPOINTS
-from teachapp.recording.writer import META_SESSION, META_SUMMARY
 
 
 @dataclass

@@ -17,7 +17,7 @@ try:
 except ImportError:  # not POSIX: every .part counts as left over
     fcntl = None  # type: ignore[assignment]
 
-from teachapp.errors import InvalidInputError
+from teachapp.errors import InvalidInputError, RecordingError
 
 SUFFIX = ".mcap"
 PART_SUFFIX = ".mcap.part"
@@ -147,3 +147,41 @@ def find_leftover_parts(directory: Path) -> list[Path]:
         if p.name.endswith(PART_SUFFIX) and p.is_file() and not is_being_written(p)
     ]
     return sorted(parts, key=lambda p: (p.stat().st_mtime, p.name))
+
+
+def finish_part(part: Path, final: Path | None = None) -> Path:
+    """Rename a finished ``NAME.mcap.part`` to ``NAME.mcap`` without ever overwriting.
+
+    If ``NAME.mcap`` exists, ``NAME-1.mcap`` (…) is used. Returns the new path.
+    """
+    target = final or final_path_of(part)
+    stem = target.name[: -len(SUFFIX)] if target.name.endswith(SUFFIX) else target.name
+    for _ in range(1000):
+        try:
+            os.link(part, target)  # fails if target exists: never overwrites
+        except FileExistsError:
+            target = unique_path(target.parent, stem)
+            continue
+        except OSError:  # no hard links on this file system
+            if target.exists():
+                target = unique_path(target.parent, stem)
+                continue
+            os.replace(part, target)
+            return target
+        os.unlink(part)
+        _fsync_dir(target.parent)
+        return target
+    raise RecordingError(f"cannot find a free name for {target}")
+
+
+def _fsync_dir(directory: Path) -> None:
+    try:
+        fd = os.open(directory, os.O_RDONLY)
+    except OSError:
+        return
+    try:
+        os.fsync(fd)
+    except OSError:
+        pass
+    finally:
+        os.close(fd)

@@ -23,6 +23,7 @@ from mcap.records import Channel, Message, Metadata, Schema
 from teachapp.errors import RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording import messages as msg
+from teachapp.recording.metadata import META_PARAMS, META_ROBOT, META_SESSION
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
 from teachapp.recording.scan import RawMessage, ScanEnd, open_recording, scan
 from teachapp.recording.topics import (
@@ -35,7 +36,6 @@ from teachapp.recording.topics import (
     TOPIC_WAYPOINTS,
     TOPIC_WRENCH,
 )
-from teachapp.recording.writer import META_PARAMS, META_ROBOT, META_SESSION
 
 _DECODED_TOPICS = frozenset(
     (

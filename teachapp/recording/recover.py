@@ -25,11 +25,12 @@ from mcap.writer import Writer as McapWriter
 from teachapp import __version__
 from teachapp.errors import RecordingError
 from teachapp.recording import messages as msg
+from teachapp.recording.metadata import META_SUMMARY
 from teachapp.recording.paths import PART_SUFFIX, SUFFIX, unique_path
 from teachapp.recording.records import EventLevel, EventRecord
 from teachapp.recording.scan import RawMessage, ScanEnd, open_recording, scan
 from teachapp.recording.topics import PROFILE, TOPIC_EVENTS, TOPIC_STATE
-from teachapp.recording.writer import DEFAULT_CHUNK_BYTES, META_SUMMARY
+from teachapp.recording.writer import DEFAULT_CHUNK_BYTES
 
 
 def recovered_path_for(path: Path) -> Path:

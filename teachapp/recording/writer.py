@@ -27,7 +27,6 @@ The file layout (topics, types, metadata) is described in ``docs/recording-forma
 from __future__ import annotations
 
 import atexit
-import datetime as _dt
 import json
 import math
 import os
@@ -36,25 +35,15 @@ import threading
 import time
 import weakref
 from collections import deque
-from collections.abc import Mapping, Sequence
-from itertools import chain
-from operator import attrgetter
+from collections.abc import Mapping
 from pathlib import Path
 from types import TracebackType
 from typing import IO, Any
 
 import numpy as np
-from mcap.data_stream import RecordBuilder
-from mcap.opcode import Opcode
-from mcap.records import MessageIndex
 from mcap.writer import CompressionType
 from mcap.writer import Writer as McapWriter
 from pydantic import BaseModel
-
-try:  # the chunk builder of mcap's writer (see TickAppender); its module is not public
-    from mcap._chunk_builder import ChunkBuilder
-except ImportError:  # pragma: no cover - another mcap
-    ChunkBuilder = None  # type: ignore[assignment,misc]
 
 from teachapp import __version__
 from teachapp.errors import InvalidInputError, RecordingError
@@ -62,16 +51,37 @@ from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording import messages as msg
 from teachapp.recording.frames import FrameTree, robot_urdf_for
 from teachapp.recording.markers import MarkerBuilder
+from teachapp.recording.mcap_append import TickAppender
+from teachapp.recording.metadata import (
+    META_PARAMS,
+    META_ROBOT,
+    META_SESSION,
+    META_SUMMARY,
+    META_USER,
+    session_metadata,
+)
 from teachapp.recording.msgdefs import full_definition
 from teachapp.recording.paths import (
     SUFFIX,
-    final_path_of,
+    finish_part,
     is_taken,
     lock_exclusive,
     part_path_of,
-    unique_path,
 )
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
+from teachapp.recording.tick_encoding import (
+    TICK_ARRAYS,
+    TICK_SCALARS,
+    ControllerStateEncoder,
+    JointStateEncoder,
+    OdometryEncoder,
+    TfEncoder,
+    TickEncoder,
+    WrenchStampedEncoder,
+    pack_tick,
+    snapshot_tick,
+    unpack_tick,
+)
 from teachapp.recording.topics import (
     FRAME_BASE,
     MESSAGE_ENCODING,
@@ -92,12 +102,25 @@ from teachapp.recording.topics import (
     qos_profiles_yaml,
 )
 
-FORMAT_VERSION = "1"
-META_SESSION = "teachapp.session"
-META_ROBOT = "teachapp.robot"
-META_PARAMS = "teachapp.params"
-META_USER = "teachapp.user"
-META_SUMMARY = "teachapp.summary"
+__all__ = [
+    "DEFAULT_CHUNK_BYTES",
+    "DEFAULT_FLUSH_PERIOD_S",
+    "DEFAULT_MARKER_RATE_HZ",
+    "DEFAULT_QUEUE_TICKS",
+    "EVENT_RESERVE",
+    "MAX_T_NS",
+    "META_PARAMS",
+    "META_ROBOT",
+    "META_SESSION",
+    "META_SUMMARY",
+    "META_USER",
+    "MIN_T_NS",
+    "DemoRecorder",
+    "finish_part",
+    "pack_tick",
+    "register_topics",
+    "session_metadata",
+]  # META_*, session_metadata, pack_tick, finish_part: re-exported from their modules
 
 DEFAULT_QUEUE_TICKS = 5000  # ticks the queue holds (10 s at 500 Hz) before it drops
 EVENT_RESERVE = 1000  # further events/waypoints accepted when the tick capacity is full
@@ -105,18 +128,7 @@ DEFAULT_FLUSH_PERIOD_S = 0.5  # [s] chunk close + flush period of the writer thr
 DEFAULT_CHUNK_BYTES = 512 * 1024  # [B] a chunk also closes when it reaches this size
 DEFAULT_MARKER_RATE_HZ = 10.0  # [Hz] rate of /teach/markers
 _POLL_S = 0.01  # [s] how often an idle writer thread looks at the queue
-_TICK_FIELDS = tuple(TickRecord.__dataclass_fields__)
-_FIXED_SIZES = msg.TICK_ARRAYS
-_ARRAY_FIELDS = tuple(name for name, _ in _FIXED_SIZES)
-_SCALAR_FIELDS = tuple(name for name in _TICK_FIELDS if name not in _ARRAY_FIELDS)
-_ARRAY_SLICES = tuple(
-    (name, slice(sum(n for _, n in _FIXED_SIZES[:k]), sum(n for _, n in _FIXED_SIZES[: k + 1])))
-    for k, (name, _) in enumerate(_FIXED_SIZES)
-)
-_ARRAY_TOTAL = sum(n for _, n in _FIXED_SIZES)
-_get_arrays = attrgetter(*_ARRAY_FIELDS)
-_get_scalars = attrgetter(*_SCALAR_FIELDS)
-_MODE_INDEX = _SCALAR_FIELDS.index("mode")
+_MODE_INDEX = TICK_SCALARS.index("mode")
 _TICK_TOPICS = (
     TOPIC_TF,
     TOPIC_JOINT_STATES,
@@ -142,221 +154,12 @@ _KIND_WAYPOINT = 2
 _KIND_PACKED_TICK = 3
 
 
-def pack_tick(tick: TickRecord) -> tuple[np.ndarray, tuple[Any, ...]] | None:
-    """The tick as (all arrays in one new vector, the scalar fields): the cheapest copy that
-    owns its data (≈ 2 µs). None if an array has an unexpected shape (then copy field by field)."""
-    try:
-        flat = np.concatenate(_get_arrays(tick))
-    except (ValueError, TypeError):
-        return None
-    if flat.shape != (_ARRAY_TOTAL,):
-        return None
-    return flat, _get_scalars(tick)
-
-
-def unpack_tick(flat: np.ndarray, scalars: tuple[Any, ...]) -> TickRecord:
-    """The TickRecord of :func:`pack_tick`'s result."""
-    tick = TickRecord(0)
-    values = flat.astype(float, copy=False)
-    for name, part in _ARRAY_SLICES:
-        setattr(tick, name, values[part])
-    for name, value in zip(_SCALAR_FIELDS, scalars, strict=True):
-        setattr(tick, name, value)
-    return tick
-
-
-def snapshot_tick(tick: TickRecord) -> TickRecord:
-    """A copy of ``tick`` that owns its arrays (the loop may reuse its buffers)."""
-    copy = TickRecord(*[getattr(tick, name) for name in _TICK_FIELDS])
-    for name in _ARRAY_FIELDS:
-        setattr(copy, name, np.array(getattr(tick, name), dtype=float))
-    return copy
-
-
-class _PackedMessageIndex(MessageIndex):
-    """mcap's MessageIndex record written with one ``struct.pack`` (same bytes; mcap's own
-    writes two calls per message when the chunk closes)."""
-
-    def write(self, stream: RecordBuilder) -> None:
-        stream.start_record(Opcode.MESSAGE_INDEX)
-        stream.write2(self.channel_id)
-        stream.write4(len(self.records) * 16)
-        stream.write(struct.pack(f"<{2 * len(self.records)}Q", *chain.from_iterable(self.records)))
-        stream.finish_record()
-
-
-_MESSAGE_HEADER = struct.Struct("<BQHIQQ")  # opcode, record length, channel, sequence, times
-_MESSAGE_FIXED = 2 + 4 + 8 + 8  # [B] record length of a Message without its data
-
-
-class TickAppender:
-    """Adds the messages of one tick to an mcap ``Writer`` in one go: what ``add_message``
-    does per message (the Message record into the open chunk, the chunk's message index, the
-    file statistics, closing a full chunk), for all of them at once.
-
-    The file is byte for byte the one ``add_message`` writes (tests compare them). mcap's
-    writer has no public call for this: the appender uses its chunk builder and statistics and
-    checks their shape first; with another mcap, or without chunking, :attr:`fast` is False
-    and every message goes through ``add_message``. A tick whose messages would cross the chunk
-    size also goes message by message (the chunk then closes where mcap closes it).
-    :meth:`add_records` takes the records ready-made (:meth:`TickEncoder.encode_records`).
-    """
-
-    def __init__(self, writer: McapWriter) -> None:
-        self._writer = writer
-        chunk = getattr(writer, "_Writer__chunk_builder", None)
-        stats = getattr(writer, "_Writer__statistics", None)
-        chunk_size = getattr(writer, "_Writer__chunk_size", None)
-        finalize = getattr(writer, "_Writer__maybe_finalize_chunk", None)
-        self.fast = (
-            ChunkBuilder is not None
-            and isinstance(chunk, ChunkBuilder)
-            and isinstance(getattr(chunk, "record_writer", None), RecordBuilder)
-            and isinstance(getattr(chunk, "message_indices", None), dict)
-            and isinstance(getattr(chunk, "num_messages", None), int)
-            and isinstance(getattr(stats, "channel_message_counts", None), dict)
-            and isinstance(getattr(stats, "message_count", None), int)
-            and isinstance(chunk_size, int)
-            and callable(finalize)
-        )
-        self._chunk: Any = chunk
-        self._stats: Any = stats
-        self._chunk_size = chunk_size if isinstance(chunk_size, int) else 0
-        self._finalize: Any = finalize
-
-    def add_records(
-        self, t_ns: int, sequence: int, blob: bytes, layout: msg.TickRecordsLayout
-    ) -> None:
-        """Add the six Message records of :meth:`TickEncoder.encode_records` (``blob``, made
-        for this writer's channel ids with ``sequence`` and log time ``t_ns`` [ns])."""
-        if self.fast:
-            start = self._chunk.count
-            limit = self._chunk_size
-            for offset in layout.offsets[1:]:
-                if start + offset > limit:  # add_message would close the chunk in the tick
-                    break
-            else:
-                offsets = [start + offset for offset in layout.offsets]
-                self._append(t_ns, layout.channels, offsets, blob)
-                return
-        self.add(t_ns, sequence, tuple(zip(layout.channels, layout.payloads(blob), strict=True)))
-
-    def add(self, t_ns: int, sequence: int, messages: Sequence[tuple[int, bytes]]) -> None:
-        """Add (channel id, data) messages, all with log and publish time ``t_ns`` [ns]."""
-        if self.fast:
-            end = self._chunk.count
-            parts: list[bytes] = []
-            offsets: list[int] = []
-            pack = _MESSAGE_HEADER.pack
-            for channel, data in messages:
-                if end > self._chunk_size:  # add_message would close the chunk here
-                    break
-                offsets.append(end)
-                parts.append(pack(0x05, _MESSAGE_FIXED + len(data), channel, sequence, t_ns, t_ns))
-                parts.append(data)
-                end += 9 + _MESSAGE_FIXED + len(data)
-            else:
-                channels = [channel for channel, _ in messages]
-                self._append(t_ns, channels, offsets, b"".join(parts))
-                return
-        add = self._writer.add_message
-        for channel, data in messages:
-            add(channel, log_time=t_ns, data=data, publish_time=t_ns, sequence=sequence)
-        if self.fast:  # indices mcap opened in a new chunk: write them with one pack too
-            indices = self._chunk.message_indices
-            for channel, _ in messages:
-                index = indices.get(channel)
-                if index is not None and type(index) is MessageIndex:
-                    indices[channel] = _PackedMessageIndex(index.channel_id, index.records)
-
-    def _append(
-        self, t_ns: int, channels: Sequence[int], offsets: Sequence[int], blob: bytes
-    ) -> None:
-        """Messages of ``channels`` whose records start at ``offsets`` of the chunk: their
-        records (``blob``), their index entries, the statistics; the chunk closes if full."""
-        chunk, stats = self._chunk, self._stats
-        if stats.message_count == 0:
-            stats.message_start_time = t_ns
-        else:
-            stats.message_start_time = min(t_ns, stats.message_start_time)
-        stats.message_end_time = max(t_ns, stats.message_end_time)
-        if chunk.num_messages == 0:
-            chunk.message_start_time = t_ns
-        else:
-            chunk.message_start_time = min(chunk.message_start_time, t_ns)
-        chunk.message_end_time = max(chunk.message_end_time, t_ns)
-        counts = stats.channel_message_counts
-        indices = chunk.message_indices
-        for channel, offset in zip(channels, offsets, strict=True):
-            counts[channel] += 1
-            index = indices.get(channel)
-            if not index:
-                index = indices[channel] = _PackedMessageIndex(channel_id=channel, records=[])
-            index.records.append((t_ns, offset))
-        stats.message_count += len(channels)
-        chunk.num_messages += len(channels)
-        chunk.record_writer.write(blob)
-        self._finalize()
-
-
 def _radius(params: BaseModel | None, names: tuple[str, ...], default_m: float) -> float:
     for name in names:
         value = getattr(params, name, None)
         if isinstance(value, int | float) and math.isfinite(value):
             return float(value)
     return default_m
-
-
-def _params_json(params: BaseModel | None) -> str:
-    if params is None:
-        return "{}"
-    try:
-        return params.model_dump_json()
-    except Exception as exc:
-        return json.dumps({"unserialisable": repr(exc)})
-
-
-def session_metadata(
-    *,
-    description: RobotDescription,
-    params: BaseModel | None,
-    task: str,
-    note: str,
-    rate_hz: float | None,
-    urdf_source: str,
-) -> dict[str, dict[str, str]]:
-    """The MCAP metadata records a recording starts with (name → key → value)."""
-    now = _dt.datetime.now(_dt.UTC)
-    arm = description.arm
-    return {
-        META_SESSION: {
-            "format_version": FORMAT_VERSION,
-            "app": "teachapp",
-            "app_version": __version__,
-            "task": task,
-            "note": note,
-            "start_time_utc": now.isoformat(timespec="milliseconds"),
-            "start_time_unix_ns": str(time.time_ns()),
-            "rate_hz": "" if rate_hz is None else repr(float(rate_hz)),
-            "urdf_source": urdf_source,
-            "clock": "control clock [ns] (simulated time for the simulator)",
-        },
-        META_ROBOT: {
-            "model": arm.name,
-            "joint_names": json.dumps(list(arm.joint_names)),
-            "dh_d_m": json.dumps(list(arm.d_m)),
-            "dh_a_m": json.dumps(list(arm.a_m)),
-            "dh_alpha_rad": json.dumps(list(arm.alpha_rad)),
-            "mount": description.mount.model_dump_json(),
-            "description": description.model_dump_json(),
-        },
-        META_PARAMS: {
-            "type": ""
-            if params is None
-            else f"{type(params).__module__}.{type(params).__qualname__}",
-            "params": _params_json(params),
-        },
-    }
 
 
 def register_topics(writer: McapWriter) -> dict[str, int]:
@@ -429,11 +232,11 @@ class DemoRecorder:
         edges = [
             (tf.parent, tf.child) for tf in self._frames.tick_transforms(np.zeros(3), np.zeros(6))
         ]
-        self._enc_tf = msg.TfEncoder(edges)
-        self._enc_joints = msg.JointStateEncoder(self._joint_names)
-        self._enc_odom = msg.OdometryEncoder()
-        self._enc_wrench = msg.WrenchStampedEncoder(FRAME_BASE)
-        self._enc_state = msg.ControllerStateEncoder()
+        self._enc_tf = TfEncoder(edges)
+        self._enc_joints = JointStateEncoder(self._joint_names)
+        self._enc_odom = OdometryEncoder()
+        self._enc_wrench = WrenchStampedEncoder(FRAME_BASE)
+        self._enc_state = ControllerStateEncoder()
         self._markers = MarkerBuilder(
             description,
             _radius(params, ("r_inner_m", "r_i_m", "r_i"), 0.48),
@@ -469,9 +272,7 @@ class DemoRecorder:
         self._channels = register_topics(self._writer)
         self._appender = TickAppender(self._writer)
         self._tick_channels = tuple(self._channels[topic] for topic in _TICK_TOPICS)
-        self._enc_tick = msg.TickEncoder(
-            self._joint_names, self._frames.arm_edges, self._tick_channels
-        )
+        self._enc_tick = TickEncoder(self._joint_names, self._frames.arm_edges, self._tick_channels)
         for name, data in metadata.items():
             self._writer.add_metadata(name, data)
         self._writer.flush()
@@ -795,7 +596,7 @@ class DemoRecorder:
 
     def _write_packed_tick(self, flat: np.ndarray, scalars: tuple[Any, ...]) -> None:
         """A tick as :func:`pack_tick` copied it: the per-tick messages in one pack each
-        (:class:`~teachapp.recording.messages.TickEncoder`), no TickRecord on the way."""
+        (:class:`~teachapp.recording.tick_encoding.TickEncoder`), no TickRecord on the way."""
         t = _check_time(scalars[0])
         encoded = self._enc_tick.encode_records(t, self._seq + 1, flat.tolist(), scalars)
         if encoded is None:  # more (mode, fault) pairs than compiled layouts
@@ -810,7 +611,7 @@ class DemoRecorder:
 
     def _write_tick(self, tick: TickRecord) -> None:
         t = _check_time(tick.t_ns)
-        for name, n in _FIXED_SIZES:
+        for name, n in TICK_ARRAYS:
             if getattr(tick, name).shape != (n,):
                 raise ValueError(f"{name} has shape {getattr(tick, name).shape}, expected ({n},)")
         self._before_tick(t)
@@ -984,41 +785,3 @@ def _close_live_recorders() -> None:
             recorder.close()
         except Exception:
             pass
-
-
-def finish_part(part: Path, final: Path | None = None) -> Path:
-    """Rename a finished ``NAME.mcap.part`` to ``NAME.mcap`` without ever overwriting.
-
-    If ``NAME.mcap`` exists, ``NAME-1.mcap`` (…) is used. Returns the new path.
-    """
-    target = final or final_path_of(part)
-    stem = target.name[: -len(SUFFIX)] if target.name.endswith(SUFFIX) else target.name
-    for _ in range(1000):
-        try:
-            os.link(part, target)  # fails if target exists: never overwrites
-        except FileExistsError:
-            target = unique_path(target.parent, stem)
-            continue
-        except OSError:  # no hard links on this file system
-            if target.exists():
-                target = unique_path(target.parent, stem)
-                continue
-            os.replace(part, target)
-            return target
-        os.unlink(part)
-        _fsync_dir(target.parent)
-        return target
-    raise RecordingError(f"cannot find a free name for {target}")
-
-
-def _fsync_dir(directory: Path) -> None:
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    except OSError:
-        pass
-    finally:
-        os.close(fd)
