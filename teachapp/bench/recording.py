@@ -42,17 +42,12 @@ from teachapp.recording.synthetic import synthetic_tick, synthetic_waypoint
 from teachapp.recording.topics import (
     FRAME_BASE,
     PROFILE,
+    TICK_TOPICS,
     TOPIC_EVENTS,
-    TOPIC_FEEDBACK_WRENCH,
-    TOPIC_JOINT_STATES,
     TOPIC_MARKERS,
-    TOPIC_ODOM,
     TOPIC_ROBOT_DESCRIPTION,
-    TOPIC_STATE,
-    TOPIC_TF,
     TOPIC_TF_STATIC,
     TOPIC_WAYPOINTS,
-    TOPIC_WRENCH,
 )
 from teachapp.recording.writer import (
     META_SUMMARY,
@@ -182,14 +177,7 @@ def write_long_recording(path: Path, minutes: float, progress: Callable[[str], N
             ]
         )
     marker_bytes = msg.encode_marker_array(0, markers.build(synthetic_tick(0)))
-    topics_per_tick = (
-        TOPIC_TF,
-        TOPIC_JOINT_STATES,
-        TOPIC_ODOM,
-        TOPIC_WRENCH,
-        TOPIC_FEEDBACK_WRENCH,
-        TOPIC_STATE,
-    )
+    topics_per_tick = TICK_TOPICS
     with open(path, "xb") as stream:
         writer = McapWriter(stream, chunk_size=1 << 30, compression=CompressionType.ZSTD)
         writer.start(profile=PROFILE, library=f"teachapp/{__version__} bench")

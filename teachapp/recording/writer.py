@@ -87,6 +87,7 @@ from teachapp.recording.topics import (
     MESSAGE_ENCODING,
     PROFILE,
     SCHEMA_ENCODING,
+    TICK_TOPICS,
     TOPIC_EVENTS,
     TOPIC_FEEDBACK_WRENCH,
     TOPIC_JOINT_STATES,
@@ -129,14 +130,7 @@ DEFAULT_CHUNK_BYTES = 512 * 1024  # [B] a chunk also closes when it reaches this
 DEFAULT_MARKER_RATE_HZ = 10.0  # [Hz] rate of /teach/markers
 _POLL_S = 0.01  # [s] how often an idle writer thread looks at the queue
 _MODE_INDEX = TICK_SCALARS.index("mode")
-_TICK_TOPICS = (
-    TOPIC_TF,
-    TOPIC_JOINT_STATES,
-    TOPIC_ODOM,
-    TOPIC_WRENCH,
-    TOPIC_FEEDBACK_WRENCH,
-    TOPIC_STATE,
-)  # the order of TickEncoder.encode and of _write_tick
+_TICK_TOPICS = TICK_TOPICS  # the order of TickEncoder.encode and of _write_tick
 MAX_T_NS = (2**31 - 1) * 1_000_000_000  # [ns] builtin_interfaces/Time has an int32 second
 MIN_T_NS = -(2**31) * 1_000_000_000
 
