@@ -20,7 +20,7 @@ import pinocchio as pin
 import pytest
 
 from teachapp.recording.reader import load_recording
-from teachapp.webapp.access import _LocalToken
+from teachapp.safety.access import AccessToken
 from teachapp.webapp.serve import TeachServer, start_teach_server
 
 pytestmark = pytest.mark.browser
@@ -75,7 +75,7 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Any:
     from playwright.sync_api import sync_playwright
 
     rec_dir = tmp_path_factory.mktemp("recordings")
-    ts = start_teach_server(port=0, recordings_dir=rec_dir, token=_LocalToken(TOKEN))
+    ts = start_teach_server(port=0, recordings_dir=rec_dir, token=AccessToken(TOKEN))
     pw = sync_playwright().start()
     browser = pw.chromium.launch(executable_path=executable, args=CHROMIUM_FLAGS, headless=True)
     page = browser.new_page(viewport={"width": 1280, "height": 800})

@@ -17,7 +17,7 @@ import pytest
 from teachapp.control.params import ControllerParams
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription, T_world_base
 from teachapp.recording.reader import load_recording
-from teachapp.webapp.access import _LocalToken
+from teachapp.safety.access import AccessToken
 from teachapp.webapp.scene import waypoint_pose_world
 from teachapp.webapp.serve import TeachServer, start_teach_server
 
@@ -45,7 +45,7 @@ class FakeClient:
 @pytest.fixture(scope="module")
 def ts(tmp_path_factory: pytest.TempPathFactory) -> Any:
     rec_dir = tmp_path_factory.mktemp("recordings")
-    server = start_teach_server(port=0, recordings_dir=rec_dir, token=_LocalToken(TOKEN))
+    server = start_teach_server(port=0, recordings_dir=rec_dir, token=AccessToken(TOKEN))
     yield server
     server.close()
 

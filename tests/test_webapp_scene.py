@@ -21,7 +21,8 @@ from teachapp.kinematics.mobile_manipulator import (
     q_mobile,
 )
 from teachapp.recording.records import TickRecord, WaypointRecord
-from teachapp.webapp.access import ControlGate, _LocalToken
+from teachapp.safety.access import AccessToken
+from teachapp.webapp.access import ControlGate
 from teachapp.webapp.commands import Debounce
 from teachapp.webapp.robot_model import view_urdf
 from teachapp.webapp.scene import (
@@ -134,7 +135,7 @@ def test_debounce_turns_key_repeats_into_one_press() -> None:
 
 def test_control_gate_one_holder_token_checked() -> None:
     """Only the token takes control; only the holder can release it."""
-    gate = ControlGate(_LocalToken("abc"))
+    gate = ControlGate(AccessToken("abc"))
     assert not gate.take(1, "abd") and gate.holder is None
     assert gate.take(1, " abc ") and gate.holds(1)
     assert not gate.release(2) and gate.holds(1)

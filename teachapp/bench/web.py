@@ -142,7 +142,7 @@ def run(quick: bool) -> None:
     """Measure and print (module docstring)."""
     import psutil
 
-    from teachapp.webapp.access import _LocalToken
+    from teachapp.safety.access import AccessToken
     from teachapp.webapp.serve import start_teach_server
 
     duration_s = 10.0 if quick else 60.0
@@ -162,7 +162,7 @@ def run(quick: bool) -> None:
     base = _baseline(min(duration_s, 10.0))
 
     with tempfile.TemporaryDirectory() as tmp:
-        ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=_LocalToken(TOKEN))
+        ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=AccessToken(TOKEN))
         pw = sync_playwright().start()
         browser = None
         try:
@@ -286,7 +286,7 @@ def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Pat
     """A screenshot of the live page while the hand pulls the robot into Pull-Mode, with two
     waypoints marked (for the README)."""
     from teachapp.robot.operator import linear_path
-    from teachapp.webapp.access import _LocalToken
+    from teachapp.safety.access import AccessToken
     from teachapp.webapp.serve import start_teach_server
 
     executable = _chromium()
@@ -296,7 +296,7 @@ def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Pat
 
     out = Path(path)
     with tempfile.TemporaryDirectory() as tmp:
-        ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=_LocalToken(TOKEN))
+        ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=AccessToken(TOKEN))
         pw = sync_playwright().start()
         try:
             browser, page = _open_page(pw, executable, ts.url, width=width, height=height)

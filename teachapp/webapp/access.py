@@ -2,16 +2,15 @@
 every other client watches.
 
 A client takes control by entering the token that ``teachapp serve`` prints in the terminal.
-The token helper is the safety area's :class:`teachapp.safety.access.AccessToken` when it is
-installed, else the minimal :class:`_LocalToken` below (same ``generate()`` / ``check(text)``).
+The token is :class:`teachapp.safety.access.AccessToken` (constant-time, rate-limited check).
 """
 
 from __future__ import annotations
 
-import hmac
-import secrets
 import threading
 from typing import Protocol
+
+from teachapp.safety.access import AccessToken
 
 
 class TokenLike(Protocol):
@@ -20,40 +19,15 @@ class TokenLike(Protocol):
     def check(self, text: str) -> bool: ...
 
 
-class _LocalToken:
-    """A random URL-safe token compared in constant time (fallback for the safety helper)."""
-
-    def __init__(self, value: str) -> None:
-        self.value = value
-
-    @classmethod
-    def generate(cls) -> _LocalToken:
-        return cls(secrets.token_urlsafe(6))
-
-    def check(self, text: str) -> bool:
-        return hmac.compare_digest(text.strip().encode(), self.value.encode())
-
-    def __str__(self) -> str:
-        return self.value
-
-
-def generate_token() -> TokenLike:
-    """A fresh token: the safety area's :class:`AccessToken` if present, else a local one."""
-    try:
-        from teachapp.safety.access import AccessToken
-    except ImportError:  # pragma: no cover - the safety package is part of teachapp
-        return _LocalToken.generate()
-    token: TokenLike = AccessToken.generate()
-    return token
+def generate_token() -> AccessToken:
+    """A fresh control token (:class:`teachapp.safety.access.AccessToken`)."""
+    return AccessToken.generate()
 
 
 def token_text(token: TokenLike) -> str:
-    """The text a person types (``.value``/``.text`` attribute or ``str(token)``)."""
-    for attr in ("value", "text", "token"):
-        v = getattr(token, attr, None)
-        if isinstance(v, str):
-            return v
-    return str(token)
+    """The text a person types (``.value`` or ``str(token)``)."""
+    value = getattr(token, "value", None)
+    return value if isinstance(value, str) else str(token)
 
 
 class ControlGate:
