@@ -44,6 +44,8 @@ from collections.abc import Callable
 
 from numpy.typing import NDArray
 
+from teachapp.safety.barrier import barrier_profile
+
 GuardProfile = Callable[[float, float, float], float]
 
 
@@ -52,7 +54,7 @@ def linear_profile(depth: float, width: float, gain: float) -> float:
     return gain * depth
 
 
-GUARD_PROFILES: dict[str, GuardProfile] = {"linear": linear_profile}
+GUARD_PROFILES: dict[str, GuardProfile] = {"linear": linear_profile, "barrier": barrier_profile}
 """Guard profiles by name (``ControllerParams.guard_profile``)."""
 
 

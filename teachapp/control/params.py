@@ -41,8 +41,9 @@ from teachapp.kinematics.mobile_manipulator import RobotDescription
 
 Vec3 = tuple[float, float, float]
 
-GuardProfileName = Literal["linear"]
-"""Shape of the guards' virtual springs: ``"linear"`` is the paper's (Eq. 11, 13)."""
+GuardProfileName = Literal["linear", "barrier"]
+"""Shape of the guards' virtual springs: ``"linear"`` is the paper's (Eq. 11, 13), ``"barrier"``
+stiffens without bound near the singularity (:func:`teachapp.safety.barrier.barrier_profile`)."""
 
 JointRateSolver = Literal["inverse", "dls"]
 """q̇ from the EE twist: ``"inverse"`` (the paper, q̇ = J⁻¹ ẋ) or damped least squares."""
@@ -92,7 +93,7 @@ class ControllerParams(BaseModel):
         -0.6, description="Upper edge t5,hi of the free band of q5 ∈ (−π, 0) [rad]."
     )
     guard_profile: GuardProfileName = Field(
-        "linear", description="Guard spring shape: 'linear' (paper Eq. 11, 13)."
+        "linear", description="Guard spring shape: 'linear' (paper Eq. 11, 13) or 'barrier'."
     )
     # Rotation compensation (Eq. 8, §3.4).
     rotation_compensation: bool = Field(
