@@ -6,6 +6,7 @@ Usage::
 
     params = ControllerParams()                       # Table 1 defaults, every guard on
     params = ControllerParams(elbow_guard=False)      # Fig. 8b
+    params = ControllerParams(shoulder_guard=True)    # teachapp extension (not in the paper)
     params = load_params(Path("my_params.toml"))      # `--params FILE`
     text = params.model_dump_json()                   # into every recording
     gains = ControllerGains.from_params(params, desc) # plain floats for the 500 Hz step
@@ -38,6 +39,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_valida
 
 from teachapp.errors import InvalidInputError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.safety.barrier import SHOULDER_GAIN_N_M, SHOULDER_THRESHOLD_M
 
 Vec3 = tuple[float, float, float]
 
@@ -92,6 +94,19 @@ class ControllerParams(BaseModel):
     t_wrist_hi_rad: float = Field(
         -0.6, description="Upper edge t5,hi of the free band of q5 ∈ (−π, 0) [rad]."
     )
+    # Shoulder guard (teachapp extension, not in the paper; teachapp.safety.barrier).
+    shoulder_guard: bool = Field(
+        False,
+        description="Shoulder singularity guard on S (not in the paper; off by default).",
+    )
+    t_shoulder_m: float = Field(
+        SHOULDER_THRESHOLD_M,
+        gt=0.0,
+        description="Shoulder guard threshold t_S: active when |S| < t_S [m].",
+    )
+    k_shoulder_n_m: float = Field(
+        SHOULDER_GAIN_N_M, ge=0.0, description="Shoulder guard gain k_S [N/m]."
+    )
     guard_profile: GuardProfileName = Field(
         "linear", description="Guard spring shape: 'linear' (paper Eq. 11, 13) or 'barrier'."
     )
@@ -126,6 +141,8 @@ class ControllerParams(BaseModel):
             self.k_wrist_nm_rad,
             self.t_wrist_lo_rad,
             self.t_wrist_hi_rad,
+            self.t_shoulder_m,
+            self.k_shoulder_n_m,
             self.dls_damping,
         ]
         if not all(math.isfinite(v) for v in numbers):
@@ -200,6 +217,11 @@ class ControllerGains:
     k_wrist_nm_rad: float
     t_wrist_lo_rad: float
     t_wrist_hi_rad: float
+    shoulder_guard: bool
+    t_shoulder_m: float
+    """Shoulder guard threshold t_S on |S| [m]."""
+    k_shoulder_n_m: float
+    """Shoulder guard gain k_S [N/m]."""
     guard_profile: str
     rotation_compensation: bool
     orientation_compensation: bool
@@ -239,6 +261,9 @@ class ControllerGains:
             k_wrist_nm_rad=float(params.k_wrist_nm_rad),
             t_wrist_lo_rad=float(params.t_wrist_lo_rad),
             t_wrist_hi_rad=float(params.t_wrist_hi_rad),
+            shoulder_guard=bool(params.shoulder_guard),
+            t_shoulder_m=float(params.t_shoulder_m),
+            k_shoulder_n_m=float(params.k_shoulder_n_m),
             guard_profile=str(params.guard_profile),
             rotation_compensation=bool(params.rotation_compensation),
             orientation_compensation=bool(params.orientation_compensation),

@@ -22,11 +22,15 @@ Data flow of one step (every vector in Σ_B, wrenches linear first, torque about
     p_E − O_M ─▶ zone: mode, r, β ─┬─▶ spring w̃_s (Eq. 10)
                                    └─▶ projection F_mir, τ_mir (Eq. 7, corrected) ─▶ ẋ, θ̇
     q3 ─▶ elbow guard w̃_q3 (Eq. 11–12, corrected)      q5 ─▶ wrist guard w̃_q5 (Eq. 13–21, corr.)
-    w̃_fb = w̃_s + w̃_q3 + w̃_q5 (Eq. 9)
+    S, P56 ─▶ shoulder guard w̃_S (teachapp extension, off by default; safety.barrier)
+    w̃_fb = w̃_s + w̃_q3 + w̃_q5 + w̃_S (Eq. 9, plus w̃_S when enabled)
     ẋ_ur = B_ur⁻¹ (w_ext + w̃_fb) − ẋ_c(θ̇) (Eq. 6, 8)  ─▶  q̇ = J⁻¹ ẋ_ur
 
 The departures from the printed paper are documented in the module of each part
-(:mod:`~teachapp.control.projection`, :mod:`~teachapp.control.guards`).
+(:mod:`~teachapp.control.projection`, :mod:`~teachapp.control.guards`). The shoulder guard is
+not in the paper: f̃_S = profile(t_S − |S|, t_S, k_S) · e_ρ, e_ρ = (P56 − O_M)_xy / |·|, when
+|S| < t_S (:func:`teachapp.safety.barrier.shoulder_guard_force`); with
+``shoulder_guard = False`` (the default) the step is the paper's.
 """
 
 from __future__ import annotations
@@ -50,6 +54,7 @@ from teachapp.control.spring import spring_force
 from teachapp.control.zones import Mode, zone_of
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, ArmState, RobotDescription
 from teachapp.robot.backend import RobotCommand
+from teachapp.safety.barrier import shoulder_guard_force
 
 Array = NDArray[np.float64]
 
@@ -78,12 +83,16 @@ class StepDiagnostics:
     """Elbow guard w̃_q3 (Eq. 11–12) [N, N·m], (6,)."""
     wrench_wrist_base: Array
     """Wrist guard w̃_q5 (Eq. 13–21) [N, N·m], (6,)."""
+    wrench_shoulder_base: Array
+    """Shoulder guard w̃_S (teachapp extension; zero when off) [N, N·m], (6,)."""
     wrench_feedback_base: Array
-    """w̃_fb = w̃_s + w̃_q3 + w̃_q5 (Eq. 9) [N, N·m], (6,)."""
+    """w̃_fb = w̃_s + w̃_q3 + w̃_q5 + w̃_S (Eq. 9 plus w̃_S) [N, N·m], (6,)."""
     twist_ee_base: Array
     """ẋ_ur, the commanded EE twist relative to the base (v [m/s], ω [rad/s]), (6,)."""
     elbow_guard_active: bool
     wrist_guard_active: bool
+    shoulder_guard_active: bool
+    """|S| < t_S with the shoulder guard on."""
     tau_wrist_nm: float
     """Virtual joint-5 torque τ5 (Eq. 13, corrected) [N·m]."""
     qd5_wrist_rad_s: float
@@ -169,8 +178,28 @@ def controller_step(
     else:
         w5 = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
 
+    # Shoulder guard (teachapp extension, not in the paper): horizontal, along e_ρ.
+    shoulder = kin.shoulder_m
+    if g.shoulder_guard:
+        p56 = kin.p56_base_m
+        fhx, fhy, fhz, shoulder_on = shoulder_guard_force(
+            shoulder,
+            float(p56[0]),
+            float(p56[1]),
+            g.anchor_x_m,
+            g.anchor_y_m,
+            g.t_shoulder_m,
+            g.k_shoulder_n_m,
+            profile,
+        )
+    else:
+        fhx = fhy = fhz = 0.0
+        shoulder_on = False
+
     # Total feedback (Eq. 9) and the EE twist (Eq. 6) with rotation compensation (Eq. 8).
-    fbx, fby, fbz = fsx + fex + w5[0], fsy + fey + w5[1], fez + w5[2]
+    fbx = fsx + fex + w5[0] + fhx
+    fby = fsy + fey + w5[1] + fhy
+    fbz = fez + w5[2] + fhz
     wx, wy, wz = fx + fbx, fy + fby, float(w_ext[2]) + fbz
     tx = float(w_ext[3]) + w5[3]
     ty = float(w_ext[4]) + w5[4]
@@ -191,19 +220,19 @@ def controller_step(
 
     # Singularity measures (§2.2).
     s3, s5 = math.sin(float(q[2])), math.sin(float(q[4]))
-    shoulder = kin.shoulder_m
     if g.det_j_closed_form:
         det_j = g.a2_m * g.a3_m * s3 * s5 * shoulder
     else:
         det_j = float(np.linalg.det(jac))
 
     command = RobotCommand(qd_rad_s=qd, base_v_m_s=base_v, base_omega_rad_s=base_w)
-    # One allocation for the four feedback wrenches (rows are independent views).
+    # One allocation for the five feedback wrenches (rows are independent views).
     wrenches = np.array(
         [
             [fsx, fsy, 0.0, 0.0, 0.0, 0.0],
             [fex, fey, fez, 0.0, 0.0, 0.0],
             w5[:6],
+            [fhx, fhy, fhz, 0.0, 0.0, 0.0],
             [fbx, fby, fbz, w5[3], w5[4], w5[5]],
         ]
     )
@@ -218,10 +247,12 @@ def controller_step(
         wrench_spring_base=wrenches[0],
         wrench_elbow_base=wrenches[1],
         wrench_wrist_base=wrenches[2],
-        wrench_feedback_base=wrenches[3],
+        wrench_shoulder_base=wrenches[3],
+        wrench_feedback_base=wrenches[4],
         twist_ee_base=twist,
         elbow_guard_active=elbow_on,
         wrist_guard_active=wrist_on,
+        shoulder_guard_active=shoulder_on,
         tau_wrist_nm=tau5,
         qd5_wrist_rad_s=w5[6],
         elbow=abs(s3),

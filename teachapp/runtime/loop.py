@@ -52,7 +52,11 @@ if TYPE_CHECKING:  # the safety package may not exist yet; only its API is used
 
 Array = NDArray[np.float64]
 
-_GUARDS = (("elbow", "elbow_guard_active"), ("wrist", "wrist_guard_active"))
+_GUARDS = (
+    ("elbow", "elbow_guard_active"),
+    ("wrist", "wrist_guard_active"),
+    ("shoulder", "shoulder_guard_active"),
+)
 
 
 class ControlLoop:
@@ -81,7 +85,7 @@ class ControlLoop:
         self._last_state: RobotState | None = None
         self._last_tick: TickRecord | None = None
         self._prev_mode: str | None = None
-        self._prev_guards = {"elbow": False, "wrist": False}
+        self._prev_guards = {"elbow": False, "wrist": False, "shoulder": False}
         self._prev_stop = False
         self._prev_singular = False
         self._R_base_arm = _rot_z(desc.mount.mount_yaw_rad)
@@ -126,9 +130,15 @@ class ControlLoop:
         self._emit(EventLevel.INFO, "params", "controller parameters changed")
 
     def halt(self) -> None:
-        """Operator stop: command zero from now on until :meth:`resume` (an event)."""
+        """Operator stop: command zero from now on until :meth:`resume` (an event).
+
+        The supervisor (if any) is told the robot was stopped (``stop_now``), so that after
+        :meth:`resume` its limiter ramps up from rest, not down from the last command.
+        """
         self._halted = True
         self.backend.stop()
+        if self.supervisor is not None:
+            self.supervisor.stop_now()
         self._emit(EventLevel.WARN, "halt", "halted by the operator")
 
     def resume(self) -> None:
@@ -211,7 +221,7 @@ class ControlLoop:
             wrench_spring_base=diag.wrench_spring_base,
             wrench_elbow_base=diag.wrench_elbow_base,
             wrench_wrist_base=diag.wrench_wrist_base,
-            wrench_shoulder_base=np.zeros(6),
+            wrench_shoulder_base=diag.wrench_shoulder_base,
             mode=diag.mode,
             r_m=diag.r_m,
             beta_rad=diag.beta_rad,
@@ -220,7 +230,7 @@ class ControlLoop:
             tau_mir_nm=diag.tau_mir_nm,
             elbow_guard_active=diag.elbow_guard_active,
             wrist_guard_active=diag.wrist_guard_active,
-            shoulder_guard_active=False,
+            shoulder_guard_active=diag.shoulder_guard_active,
             elbow=diag.elbow,
             wrist=diag.wrist,
             shoulder_m=diag.shoulder_m,
@@ -242,14 +252,14 @@ class ControlLoop:
         for name, attr in _GUARDS:
             active = bool(getattr(diag, attr))
             if active != self._prev_guards[name]:
-                joint = "q3" if name == "elbow" else "q5"
-                k = 2 if name == "elbow" else 4
                 verb = "engaged" if active else "released"
+                if name == "shoulder":
+                    where = f"S = {diag.shoulder_m:.3f} m"
+                else:
+                    joint, k = ("q3", 2) if name == "elbow" else ("q5", 4)
+                    where = f"{joint} = {float(state.q_rad[k]):.3f} rad"
                 self._emit(
-                    EventLevel.INFO,
-                    "guard",
-                    f"{name} guard {verb} ({joint} = {float(state.q_rad[k]):.3f} rad)",
-                    t_ns=state.t_ns,
+                    EventLevel.INFO, "guard", f"{name} guard {verb} ({where})", t_ns=state.t_ns
                 )
                 self._prev_guards[name] = active
         if state.protective_stop != self._prev_stop:
