@@ -32,8 +32,10 @@ from teachapp.webapp.scene import (
     arrow_vectors_world,
     circle_segments,
     waypoint_pose_world,
+    wxyz_of_matrix,
 )
-from teachapp.webapp.serve import check_host
+from teachapp.webapp.serve import check_host, start_teach_server
+from teachapp.webapp.session import serve_params
 from teachapp.webapp.snapshot import ViewSink
 
 DESC = RobotDescription()
@@ -190,14 +192,34 @@ def test_cli_serve_refuses_remote_bind_and_has_example() -> None:
 
 
 def test_cli_serve_prints_url_and_token_and_stops_on_ctrl_c(tmp_path: Path) -> None:
-    """`teachapp serve` prints a loopback URL that answers HTTP and a control token; Ctrl-C
+    """`teachapp serve` prints a loopback URL that answers HTTP, a control token, the guard
+    profile in use (barrier by default) and the bias removed by the tare at start; Ctrl-C
     (SIGINT) stops it cleanly (exit code 0)."""
+    text = run_serve_until_ready(["--port", "0", "--recordings", str(tmp_path)], check_url=True)
+    assert "guard profile 'barrier'" in text
+    assert "force-torque sensor tared: removed f = (" in text and "N·m" in text
+
+
+def test_cli_serve_respects_guard_profile_of_params_file(tmp_path: Path) -> None:
+    """A --params file that sets guard_profile = "linear" is respected (and said so);
+    --no-zero-bias skips the tare."""
+    params = tmp_path / "p.toml"
+    params.write_text('guard_profile = "linear"\nk_pull_n_m = 150.0\n', encoding="utf-8")
+    args = ["--port", "0", "--recordings", str(tmp_path), "--params", str(params)]
+    text = run_serve_until_ready([*args, "--no-zero-bias"], check_url=False)
+    assert "guard profile 'linear' (set in" in text
+    assert "not tared (--no-zero-bias)" in text
+
+
+def run_serve_until_ready(args: list[str], *, check_url: bool) -> str:
+    """Start `teachapp serve ARGS`, read its output up to the Ctrl-C line, optionally GET the
+    URL, stop it with SIGINT; returns the output (exit code 0 checked)."""
     import signal
     import subprocess
     import sys
     import urllib.request
 
-    cmd = [sys.executable, "-m", "teachapp", "serve", "--port", "0", "--recordings", str(tmp_path)]
+    cmd = [sys.executable, "-m", "teachapp", "serve", *args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     lines: list[str] = []
     try:
@@ -209,9 +231,82 @@ def test_cli_serve_prints_url_and_token_and_stops_on_ctrl_c(tmp_path: Path) -> N
         text = "".join(lines)
         url = next(w for w in text.split() if w.startswith("http://127.0.0.1:"))
         assert "control token: " in text
-        with urllib.request.urlopen(url, timeout=10) as response:
-            assert response.status == 200
+        if check_url:
+            with urllib.request.urlopen(url, timeout=10) as response:
+                assert response.status == 200
     finally:
         proc.send_signal(signal.SIGINT)
         code = proc.wait(timeout=30)
     assert code == 0, "".join(lines)
+    return text
+
+
+def matrix_of_wxyz(q: np.ndarray) -> np.ndarray:
+    """Rotation matrix of a unit quaternion (w, x, y, z), the textbook closed form."""
+    w, x, y, z = q
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=3, max_size=3),
+    st.floats(0.0, math.pi, allow_nan=False),
+)
+def test_wxyz_of_matrix_is_the_rotation(axis: list[float], angle_rad: float) -> None:
+    """The viser-order quaternion of R (leak-free replacement of pin.Quaternion(R)) is a unit
+    quaternion whose closed-form rotation matrix is R, for any axis and angle up to π (trace
+    ≤ 0 included), and equals pinocchio's up to the sign."""
+    a = np.asarray(axis)
+    if np.linalg.norm(a) < 1e-3:
+        a = np.array([0.0, 0.0, 1.0])
+    R = pin.exp3(angle_rad * a / np.linalg.norm(a))
+    q = wxyz_of_matrix(R)
+    assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)
+    np.testing.assert_allclose(matrix_of_wxyz(q), R, atol=1e-12)
+    x, y, z, w = pin.Quaternion(R).coeffs()
+    ref = np.array([w, x, y, z])
+    assert min(np.linalg.norm(q - ref), np.linalg.norm(q + ref)) < 1e-12
+
+
+def test_serve_guard_profile_barrier_unless_file_sets_it(tmp_path: Path) -> None:
+    """serve's parameters: barrier guards with no file and with a file that does not name
+    guard_profile (its other values kept); a file's guard_profile is respected."""
+    params, source = serve_params(None)
+    assert (params.guard_profile, source) == ("barrier", "default")
+    partial = tmp_path / "partial.toml"
+    partial.write_text("k_pull_n_m = 200.0\n", encoding="utf-8")
+    params, source = serve_params(partial)
+    assert (params.guard_profile, source, params.k_pull_n_m) == ("barrier", "default", 200.0)
+    for profile in ("linear", "barrier"):
+        explicit = tmp_path / f"{profile}.toml"
+        explicit.write_text(f'[controller]\nguard_profile = "{profile}"\n', encoding="utf-8")
+        params, source = serve_params(explicit)
+        assert (params.guard_profile, source) == (profile, "file")
+        assert params.shoulder_guard  # not named in the file: serve's default (on)
+
+
+def test_serve_shoulder_guard_on_unless_file_turns_it_off(tmp_path: Path) -> None:
+    """serve guards the shoulder by default; a file that sets shoulder_guard is respected."""
+    assert serve_params(None)[0].shoulder_guard
+    off = tmp_path / "off.toml"
+    off.write_text("shoulder_guard = false\n", encoding="utf-8")
+    params, _ = serve_params(off)
+    assert not params.shoulder_guard and params.guard_profile == "barrier"
+
+
+def test_teach_server_runs_barrier_guards_by_default(tmp_path: Path) -> None:
+    """The controller of a teach server started without parameters runs the barrier guards,
+    and the page's "Table 1 defaults" keep that profile."""
+    ts = start_teach_server(port=0, recordings_dir=tmp_path, token=False)
+    try:
+        assert ts.session.loop.params.guard_profile == "barrier"
+        assert ts.app.params_panel.defaults.guard_profile == "barrier"
+        assert ts.app.params_panel.values()["guard_profile"] == "barrier"
+    finally:
+        ts.close()

@@ -3,6 +3,7 @@
 Example::
 
     teachapp serve --model chimera-ur10 --port 8080 --recordings recordings/
+    teachapp serve --params my_params.toml --no-zero-bias
 """
 
 from __future__ import annotations
@@ -26,15 +27,26 @@ def register(app: typer.Typer) -> None:
             Path("recordings"), "--recordings", help="Directory for recordings (R)."
         ),
         params: Path | None = typer.Option(
-            None, "--params", help="Controller parameters (TOML/JSON; Table 1 by default)."
+            None,
+            "--params",
+            help=(
+                "Controller parameters (TOML/JSON; Table 1 by default). Guard profile 'barrier' "
+                "unless the file sets guard_profile."
+            ),
         ),
         allow_remote: bool = typer.Option(
             False, "--allow-remote", help="Allow a non-loopback --host (prints a warning)."
         ),
+        zero_bias: bool = typer.Option(
+            True,
+            "--zero-bias/--no-zero-bias",
+            help="Tare the force-torque sensor at start (hand released); prints the bias removed.",
+        ),
     ) -> None:
         """Start the controller on the simulated robot and the teaching page; prints the URL
         and the control token. Keys on the page: W waypoint, R record, U undo, Space stop,
-        P reset protective stop.
+        P reset protective stop. The guards use the 'barrier' profile unless --params sets
+        guard_profile; the force-torque sensor is tared at start unless --no-zero-bias.
 
         Example: teachapp serve --port 8080 --recordings recordings/
         """
@@ -47,4 +59,5 @@ def register(app: typer.Typer) -> None:
             recordings_dir=recordings,
             params_path=params,
             allow_remote=allow_remote,
+            zero_bias=zero_bias,
         )

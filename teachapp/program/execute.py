@@ -36,6 +36,7 @@ from teachapp.program.trajectory import ProgramLimits, ProgramPlan, plan_program
 from teachapp.recording.export import effective_waypoints
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend, RobotCommand
+from teachapp.runtime.loop import quat_xyzw_of_matrix
 
 K_Q_PER_S = 10.0  # [1/s] joint position feedback gain
 K_X_PER_S = 5.0  # [1/s] base along-track gain
@@ -171,7 +172,7 @@ class _Tracker:
             tcp_position_world_m=np.array(
                 [x + c * pe[0] - s * pe[1], y + s * pe[0] + c * pe[1], pe[2]]
             ),
-            tcp_quat_world_xyzw=np.array(pin.Quaternion(R_world).coeffs()),
+            tcp_quat_world_xyzw=np.array(quat_xyzw_of_matrix(R_world.tolist())),
             mode=mode,
             r_m=r,
             beta_rad=math.atan2(float(u[1]), float(u[0])),

@@ -318,10 +318,14 @@ class ControlLoop:
             t_ns = self._last_state.t_ns if self._last_state is not None else 0
         self._emit_record(EventRecord(t_ns=t_ns, level=level, kind=kind, text=text))
 
-    def _emit_record(self, event: EventRecord) -> None:
+    def emit_event(self, event: EventRecord) -> None:
+        """Hand an event from outside the loop (e.g. a sensor tare) to the event list and every
+        sink, as the loop does with its own; call on the control thread."""
         self.recent_events.append(event)
         for sink in self._sinks:
             sink.log_event(event)
+
+    _emit_record = emit_event
 
 
 def quat_xyzw_of_matrix(R: list[list[float]]) -> tuple[float, float, float, float]:

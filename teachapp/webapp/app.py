@@ -26,6 +26,7 @@ import viser
 
 from teachapp.control.params import ControllerParams
 from teachapp.errors import TeachappError
+from teachapp.recording.records import EventRecord
 from teachapp.webapp.access import ControlGate, TokenLike
 from teachapp.webapp.commands import KeyCommands
 from teachapp.webapp.gui import (
@@ -38,7 +39,7 @@ from teachapp.webapp.gui import (
 from teachapp.webapp.recordings_panel import RecordingsPanel
 from teachapp.webapp.robot_model import view_urdf
 from teachapp.webapp.scene import RobotScene, xyzw_to_wxyz
-from teachapp.webapp.session import TeachSession
+from teachapp.webapp.session import TeachSession, serve_default_params
 
 VIEW_RATE_HZ = 40.0  # [Hz] 3D updates (viser sends at most ~60 batches/s)
 PANEL_EVERY = 8  # status and gauges every 8th view frame (5 Hz)
@@ -148,6 +149,16 @@ class TeachApp:
                 },
                 on_key=self._on_key,
             )
+            self.zero_ft_button = gui.add_button(
+                "Zero FT sensor",
+                icon=viser.Icon.SCALE,
+                hint="Tare the force-torque sensor (hand released, nobody touching the tool).",
+            )
+
+            def on_zero_click(event: Any) -> None:
+                self.on_zero_ft(event.client_id, event.client)
+
+            self.zero_ft_button.on_click(on_zero_click)
         with gui.add_folder("Singularities", order=2):
             self.gauges = SingularityGauges(gui)
         with gui.add_folder("Live plot", order=3):
@@ -156,7 +167,11 @@ class TeachApp:
             gui.add_markdown(legend_markdown())
         with gui.add_folder("Parameters (Table 1)", order=5, expand_by_default=False):
             self.params_panel = ParamsPanel(
-                gui, self.session.params, on_apply=self._on_params, on_error=self._on_params_error
+                gui,
+                self.session.params,
+                on_apply=self._on_params,
+                on_error=self._on_params_error,
+                defaults=serve_default_params(),
             )
         with gui.add_folder("Recordings", order=6):
             self.recordings = RecordingsPanel(
@@ -332,6 +347,19 @@ class TeachApp:
             return
         notify(client, "Protective stop reset", "The robot may move again.", "green", 2.0)
 
+    def on_zero_ft(self, client_id: int | None, client: Any) -> EventRecord | None:
+        """Zero FT sensor (holder only): the last raw reading becomes the bias; the ``bias``
+        event goes to the recording; the toast shows the bias removed [N, N·m]."""
+        if not self._may_act(client_id, client):
+            return None
+        try:
+            event = self.session.zero_ft_bias()
+        except TeachappError as exc:
+            notify(client, "Zeroing refused", str(exc), "red")
+            return None
+        notify(client, "FT sensor zeroed", bias_text(self.session.bias_sensor), "green", 5.0)
+        return event
+
     def _on_params(self, params: ControllerParams, event: Any) -> None:
         if not self._may_act(event.client_id, event.client):
             self.params_panel.show(self.session.params)
@@ -449,6 +477,16 @@ class TeachApp:
             self.plot.update(self.session.view.history())
 
 
+def bias_text(bias_sensor: Any) -> str:
+    """The bias removed, for a toast or the terminal: force [N] and torque [N·m] in Σ_S."""
+    if bias_sensor is None:
+        return "no bias"
+    b = [float(v) for v in bias_sensor]
+    f = ", ".join(f"{v:+.2f}" for v in b[:3])
+    tau = ", ".join(f"{v:+.3f}" for v in b[3:])
+    return f"removed f = ({f}) N, τ = ({tau}) N·m (sensor frame)"
+
+
 def set_initial_camera(server: viser.ViserServer) -> None:
     """Look at the robot from the front left, about 3 m away."""
     server.initial_camera.look_at = (-0.2, 0.0, 0.6)
@@ -471,4 +509,4 @@ def notify(
         pass
 
 
-__all__ = ["TeachApp", "notify"]
+__all__ = ["TeachApp", "bias_text", "notify"]

@@ -178,6 +178,9 @@ def _is_vec3(annotation: Any) -> bool:
 class ParamsPanel:
     """Inputs generated from the fields of :class:`ControllerParams`; Apply validates them.
 
+    The defaults button puts ``defaults`` into the inputs (Table 1; ``teachapp serve`` passes
+    them with its ``"barrier"`` guard profile, so that it is not lost by going back to Table 1).
+
     ``on_apply(params, event)`` is called with validated parameters; an invalid set is not applied
     and ``on_error(message, event)`` says which field is wrong and why.
     """
@@ -189,8 +192,11 @@ class ParamsPanel:
         *,
         on_apply: Callable[[ControllerParams, Any], None],
         on_error: Callable[[str, Any], None],
+        defaults: ControllerParams | None = None,
     ) -> None:
         self._inputs: dict[str, Any] = {}
+        self.defaults = defaults or ControllerParams()
+        """What the defaults button shows: Table 1 (with the serve's guard profile)."""
         self._on_apply = on_apply
         self._on_error = on_error
         for name, field in ControllerParams.model_fields.items():
@@ -216,7 +222,7 @@ class ParamsPanel:
         self.apply_button = gui.add_button("Apply parameters", icon=viser.Icon.CHECK)
         self.defaults_button = gui.add_button("Table 1 defaults")
         self.apply_button.on_click(self._apply)
-        self.defaults_button.on_click(lambda _e: self.show(ControllerParams()))
+        self.defaults_button.on_click(lambda _e: self.show(self.defaults))
 
     def values(self) -> dict[str, Any]:
         """The raw values in the inputs, by field name."""

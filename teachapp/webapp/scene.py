@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from teachapp.kinematics.mobile_manipulator import RobotDescription, T_base_arm, T_world_base
 from teachapp.recording.records import TickRecord, WaypointRecord
+from teachapp.runtime.loop import quat_xyzw_of_matrix
 
 Array = NDArray[np.float64]
 RGB = tuple[int, int, int]
@@ -81,6 +82,16 @@ def xyzw_to_wxyz(q_xyzw: Array) -> Array:
     return np.array([q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2]], dtype=float)
 
 
+def wxyz_of_matrix(R: Array) -> Array:
+    """Unit quaternion in viser order (w, x, y, z) of a rotation matrix.
+
+    :func:`teachapp.runtime.loop.quat_xyzw_of_matrix` (x, y, z, w; Eigen's algorithm on floats)
+    reordered; not ``pin.Quaternion(R)``, which leaks 80 B per call with pin 4.1.
+    """
+    x, y, z, w = quat_xyzw_of_matrix(np.asarray(R, dtype=float).tolist())
+    return np.array([w, x, y, z])
+
+
 def circle_segments(radius_m: float, n: int = 96) -> Array:
     """A closed circle of radius ``radius_m`` in the xy plane as (n, 2, 3) line segments."""
     a = np.linspace(0.0, 2 * math.pi, n + 1)
@@ -109,8 +120,7 @@ def waypoint_pose_world(desc: RobotDescription, wp: WaypointRecord) -> tuple[Arr
     p_w = T_wb[:3, :3] @ (T_bm.rotation @ np.asarray(wp.tcp_position_arm_m) + T_bm.translation)
     p_w = p_w + T_wb[:3, 3]
     R_w_tcp = R_wm @ pin.exp3(np.asarray(wp.tcp_rotvec_arm_rad, dtype=float))
-    quat_xyzw = pin.Quaternion(R_w_tcp).coeffs()
-    return p_w, xyzw_to_wxyz(np.asarray(quat_xyzw))
+    return p_w, wxyz_of_matrix(R_w_tcp)
 
 
 def arrow_vectors_world(tick: TickRecord) -> dict[str, tuple[Array, Array]]:
@@ -172,7 +182,7 @@ class UrdfPoser:
         index = {name: i for i, name in enumerate(joint_names)}
         for joint, frame in zip(joints, frames, strict=True):
             origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
-            q_o = xyzw_to_wxyz(np.asarray(pin.Quaternion(origin[:3, :3]).coeffs()))
+            q_o = wxyz_of_matrix(origin[:3, :3])
             frame.position = origin[:3, 3]
             frame.wxyz = q_o
             if joint.type in ("revolute", "continuous"):

@@ -4,6 +4,10 @@ Example::
 
     teachapp serve                      # http://127.0.0.1:8080, recordings into recordings/
     teachapp serve --model ur10 --port 8090 --recordings demos/ --params my_params.toml
+    teachapp serve --no-zero-bias       # do not tare the force-torque sensor at start
+
+The guards use the ``"barrier"`` profile unless ``--params`` sets ``guard_profile``
+(:func:`teachapp.webapp.session.serve_params`); the sensor is tared at start (hand released).
 
 :func:`start_teach_server` builds everything and returns a running :class:`TeachServer`
 (used by the CLI, the tests and the benchmark); :func:`serve` runs it until Ctrl-C.
@@ -14,18 +18,28 @@ from __future__ import annotations
 import gc
 import socket
 import threading
+import time
 from dataclasses import dataclass
 from pathlib import Path
 
 import viser
 
-from teachapp.control.params import ControllerParams, load_params
-from teachapp.errors import InvalidInputError
+from teachapp.control.params import ControllerParams
+from teachapp.errors import InvalidInputError, SafetyFault
 from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.recording.records import EventRecord
+from teachapp.robot.backend import RobotBackend
 from teachapp.safety.access import bind_warning, is_loopback_host
 from teachapp.webapp.access import TokenLike, generate_token, token_text
-from teachapp.webapp.app import TeachApp
-from teachapp.webapp.session import DEFAULT_RATE_HZ, TeachSession
+from teachapp.webapp.app import TeachApp, bias_text
+from teachapp.webapp.session import (
+    DEFAULT_RATE_HZ,
+    TeachSession,
+    serve_default_params,
+    serve_params,
+)
+
+FIRST_READING_TIMEOUT_S = 2.0  # [s] longest wait for the first sensor reading (tare at start)
 
 
 def check_host(host: str, *, allow_remote: bool) -> str | None:
@@ -53,6 +67,8 @@ class TeachServer:
     session: TeachSession
     app: TeachApp
     token: TokenLike | None
+    bias_event: EventRecord | None = None
+    """The ``bias`` event of the tare at start (``zero_bias=True``), else None."""
 
     @property
     def url(self) -> str:
@@ -81,11 +97,18 @@ def start_teach_server(
     rate_hz: float = DEFAULT_RATE_HZ,
     token: TokenLike | bool | None = True,
     verbose: bool = False,
+    backend: RobotBackend | None = None,
+    zero_bias: bool = False,
 ) -> TeachServer:
     """Start control, the viser server and the view. ``token=True``: generate one; ``None`` or
-    ``False``: no token (the first browser that asks holds control; tests only)."""
+    ``False``: no token (the first browser that asks holds control; tests only).
+
+    ``params`` default: :func:`~teachapp.webapp.session.serve_default_params` (Table 1, barrier
+    guards). ``backend`` default: the simulated CHIMERA. ``zero_bias``: tare the force-torque
+    sensor once the first reading is in (nobody holds the hand yet); the event is
+    :attr:`TeachServer.bias_event`."""
     desc = desc or RobotDescription()
-    params = params or ControllerParams()
+    params = params or serve_default_params()
     if token is True:
         tok: TokenLike | None = generate_token()
     elif token is False:
@@ -94,7 +117,9 @@ def start_teach_server(
         tok = token
     recordings_dir = Path(recordings_dir)
     recordings_dir.mkdir(parents=True, exist_ok=True)
-    session = TeachSession(desc, params, recordings_dir=recordings_dir, rate_hz=rate_hz)
+    session = TeachSession(
+        desc, params, recordings_dir=recordings_dir, rate_hz=rate_hz, backend=backend
+    )
     if port != 0 and not _port_free(host, port):
         raise InvalidInputError(f"port {port} on {host} is in use; pick another with --port")
     server = viser.ViserServer(host=host, port=port, verbose=verbose)
@@ -106,11 +131,41 @@ def start_teach_server(
         gc.freeze()
         session.start()
         app.start()
+        bias_event = tare_at_start(session) if zero_bias else None
     except BaseException:
+        app.stop()
         session.close()
         server.stop()
         raise
-    return TeachServer(server, session, app, tok)
+    return TeachServer(server, session, app, tok, bias_event)
+
+
+def tare_at_start(session: TeachSession, timeout_s: float = FIRST_READING_TIMEOUT_S) -> EventRecord:
+    """Zero the force-torque bias once the control loop has a reading (hand released).
+
+    Raises :class:`SafetyFault` if no valid reading arrives within ``timeout_s`` [s] or the
+    reading cannot be a bias (NaN, beyond the sensor range)."""
+    session.release_hand()
+    t_end = time.monotonic() + timeout_s
+    start = session.view.n_ticks
+    while session.view.n_ticks < start + 2:  # two ticks: the reading after the release
+        if time.monotonic() > t_end:
+            raise SafetyFault(
+                f"no force-torque reading within {timeout_s:g} s: cannot tare the sensor "
+                "(start with --no-zero-bias to skip)"
+            )
+        time.sleep(0.002)
+    return session.zero_ft_bias()
+
+
+def guard_profile_text(params: ControllerParams, source: str, path: Path | None) -> str:
+    """The line ``serve`` prints about the guard profile in use and where it comes from."""
+    if source == "file":
+        return f"guard profile {params.guard_profile!r} (set in {path})"
+    return (
+        f"guard profile {params.guard_profile!r} (the default of serve; "
+        'guard_profile = "linear" in --params FILE for the paper\'s)'
+    )
 
 
 def _port_free(host: str, port: int) -> bool:
@@ -133,19 +188,31 @@ def serve(
     recordings_dir: Path,
     params_path: Path | None,
     allow_remote: bool,
+    zero_bias: bool = True,
 ) -> None:
     """Run the teaching page until Ctrl-C (``teachapp serve``)."""
     warning = check_host(host, allow_remote=allow_remote)
     if not 0 <= port <= 65535:
         raise InvalidInputError(f"--port must be in 0..65535, got {port}")
     desc = RobotDescription.named(model)
-    params = load_params(params_path) if params_path is not None else ControllerParams()
+    params, profile_from = serve_params(params_path)
     print(f"teachapp: starting the simulated {desc.arm.name} under the controller …", flush=True)
+    print(f"teachapp: {guard_profile_text(params, profile_from, params_path)}", flush=True)
     ts = start_teach_server(
-        desc=desc, params=params, host=host, port=port, recordings_dir=recordings_dir
+        desc=desc,
+        params=params,
+        host=host,
+        port=port,
+        recordings_dir=recordings_dir,
+        zero_bias=zero_bias,
     )
     if warning:
         print(warning, flush=True)
+    if ts.bias_event is not None:
+        tared = bias_text(ts.session.bias_sensor)
+        print(f"teachapp: force-torque sensor tared: {tared}", flush=True)
+    else:
+        print("teachapp: force-torque sensor not tared (--no-zero-bias)", flush=True)
     leftovers = ts.app.recordings.leftovers()
     print(f"teachapp: open {ts.url}", flush=True)
     if ts.token is not None:

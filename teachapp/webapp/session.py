@@ -26,10 +26,10 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from teachapp.control.params import ControllerParams
-from teachapp.errors import RecordingError
+from teachapp.control.params import ControllerParams, GuardProfileName, load_params
+from teachapp.errors import RecordingError, SafetyFault
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.recording.records import WaypointRecord
+from teachapp.recording.records import EventRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend
 from teachapp.robot.operator import SpringHand
 from teachapp.webapp.snapshot import ViewSink
@@ -38,6 +38,38 @@ Array = NDArray[np.float64]
 
 DEFAULT_RATE_HZ = 500.0  # [Hz]
 CALL_TIMEOUT_S = 2.0  # [s] longest wait for the control thread to run a request
+
+
+SERVE_GUARD_PROFILE: GuardProfileName = "barrier"
+"""Guard profile of ``teachapp serve`` unless ``--params`` sets one: the barrier stiffens without
+bound near a singularity (:mod:`teachapp.safety.barrier`). ``teachapp simulate`` keeps the
+paper's ``"linear"`` (the reproduced figures)."""
+SERVE_SHOULDER_GUARD = True
+"""``teachapp serve`` also guards the shoulder singularity (metric S) unless ``--params`` says
+otherwise; the paper's controller relies on the inner circle alone."""
+
+
+def serve_default_params() -> ControllerParams:
+    """Table 1 with :data:`SERVE_GUARD_PROFILE` and the shoulder guard: ``teachapp serve``'s."""
+    return ControllerParams(guard_profile=SERVE_GUARD_PROFILE, shoulder_guard=SERVE_SHOULDER_GUARD)
+
+
+def serve_params(path: Path | None) -> tuple[ControllerParams, str]:
+    """The parameters of ``teachapp serve --params FILE`` and where the guard profile comes from.
+
+    A file that sets ``guard_profile`` is respected; otherwise (no file, or a file without that
+    field) the profile is :data:`SERVE_GUARD_PROFILE`. Returns (params, "default" | "file").
+    """
+    if path is None:
+        return serve_default_params(), "default"
+    params = load_params(path)
+    update: dict[str, object] = {}
+    if "shoulder_guard" not in params.model_fields_set:
+        update["shoulder_guard"] = SERVE_SHOULDER_GUARD
+    if "guard_profile" in params.model_fields_set:
+        return params.model_copy(update=update), "file"
+    update["guard_profile"] = SERVE_GUARD_PROFILE
+    return params.model_copy(update=update), "default"
 
 
 def default_task_name(now: float | None = None) -> str:
@@ -174,6 +206,39 @@ class TeachSession:
         """Apply validated parameters from the next tick on."""
         self._call(lambda loop: loop.set_params(params))
         self._params = params
+
+    # --- force-torque sensor ---------------------------------------------------------------
+    def zero_ft_bias(self) -> EventRecord:
+        """Tare the force-torque sensor: its last raw reading becomes the bias (on the control
+        thread, between two ticks); returns the ``bias`` event, also given to every sink of the
+        loop (a recording keeps it).
+
+        Nobody may touch the tool: refused (:class:`SafetyFault`) while the hand holds it, before
+        the first valid reading, without a supervisor, or for an invalid reading.
+        """
+        if self.hand.holding:
+            raise SafetyFault("release the hand before zeroing the force-torque sensor")
+
+        def run(loop: Any) -> EventRecord:
+            sup = loop.supervisor
+            if sup is None or not hasattr(sup, "zero_bias"):
+                raise SafetyFault("no safety supervisor: the force-torque bias cannot be zeroed")
+            raw = sup.last_raw_wrench_sensor
+            if raw is None:
+                raise SafetyFault("no valid force-torque reading yet: cannot zero the sensor")
+            tick = loop.last_tick
+            ev: EventRecord = sup.zero_bias(raw, tick.t_ns if tick is not None else None)
+            loop.emit_event(ev)
+            return ev
+
+        event: EventRecord = self._call(run)
+        return event
+
+    @property
+    def bias_sensor(self) -> Array | None:
+        """The bias the supervisor removes, in Σ_S [N, N·m], or None without a supervisor."""
+        bias = getattr(self.supervisor, "bias_sensor", None)
+        return None if bias is None else np.asarray(bias, dtype=float)
 
     # --- waypoints ------------------------------------------------------------------------
     def mark_waypoint(self, label: str = "") -> WaypointRecord:
