@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import io
 import os
-import shutil
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -21,27 +20,18 @@ import pytest
 
 from teachapp.recording.reader import load_recording
 from teachapp.safety.access import AccessToken
+from teachapp.webapp.headless import CHROMIUM_FLAGS, find_chromium
 from teachapp.webapp.serve import TeachServer, start_teach_server
 
 pytestmark = pytest.mark.browser
 
 DX = np.array([0.1, 0.0, 0.0])  # [m] a hand offset
 TOKEN = "browser-token-42"
-CHROMIUM_FLAGS = [
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-]
 
 
 def chromium_or_skip() -> str:
     """Path of Chromium and playwright; skip when missing, fail under CI=true."""
-    path = shutil.which("chromium") or shutil.which("chromium-browser")
+    path = find_chromium()
     if path is None and Path("/usr/bin/chromium").exists():
         path = "/usr/bin/chromium"
     missing = []
@@ -77,7 +67,9 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Any:
     rec_dir = tmp_path_factory.mktemp("recordings")
     ts = start_teach_server(port=0, recordings_dir=rec_dir, token=AccessToken(TOKEN))
     pw = sync_playwright().start()
-    browser = pw.chromium.launch(executable_path=executable, args=CHROMIUM_FLAGS, headless=True)
+    browser = pw.chromium.launch(
+        executable_path=executable, args=list(CHROMIUM_FLAGS), headless=True
+    )
     page = browser.new_page(viewport={"width": 1280, "height": 800})
     try:
         page.goto(ts.url)

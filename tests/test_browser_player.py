@@ -9,8 +9,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_browser_app import CHROMIUM_FLAGS, chromium_or_skip
+from test_browser_app import chromium_or_skip
 
+from teachapp.webapp.headless import CHROMIUM_FLAGS
 from teachapp.webapp.web_player import build_player_html
 
 PLAYER = Path(__file__).resolve().parents[1] / "web" / "player.html"
@@ -62,7 +63,7 @@ def test_player_plays_an_exported_demo_from_file(tmp_path: Path) -> None:
 
     scene = export_viser_scene(_recording(tmp_path), tmp_path / "d.viser", fps=10.0)
     with sync_playwright() as pw:
-        browser = pw.chromium.launch(executable_path=executable, args=CHROMIUM_FLAGS)
+        browser = pw.chromium.launch(executable_path=executable, args=list(CHROMIUM_FLAGS))
         try:
             page = browser.new_page(viewport={"width": 1000, "height": 700})
             page.goto(PLAYER.as_uri())

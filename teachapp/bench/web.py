@@ -28,7 +28,6 @@ from __future__ import annotations
 
 import math
 import os
-import shutil
 import statistics
 import tempfile
 import threading
@@ -38,21 +37,13 @@ from typing import Any
 
 import numpy as np
 
-CHROMIUM_FLAGS = (
-    "--headless",
-    "--no-sandbox",
-    "--disable-gpu",
-    "--disable-quic",
-    "--no-first-run",
-    "--disable-background-networking",
-    "--disable-component-update",
-    "--disable-sync",
-)
+from teachapp.webapp.headless import CHROMIUM_FLAGS, find_chromium
+
 TOKEN = "bench-token"
 
 
 def _chromium() -> str | None:
-    return shutil.which("chromium") or shutil.which("chromium-browser")
+    return find_chromium()
 
 
 def _reset_stats(runner: Any) -> None:
