@@ -289,8 +289,8 @@ class TeachApp:
                 pin.timer.start()
                 return
             self._camera_pins.pop(client.client_id, None)
-        if unmoved:
-            return
+        if unmoved or client.client_id not in self.server.get_clients():
+            return  # nothing to undo, or the client left meanwhile
         try:
             client.camera.position = tuple(float(v) for v in pin.position)
             client.camera.look_at = tuple(float(v) for v in pin.look_at)
