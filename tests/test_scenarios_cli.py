@@ -62,3 +62,18 @@ def test_bad_params_file_is_rejected_before_anything_is_written(tmp_path: Path) 
     out = tmp_path / "x.mcap"
     assert main(["simulate", "elbow", "--params", str(bad), "--out", str(out)]) == 2
     assert not out.exists() and not Path(str(out) + ".part").exists()
+
+
+def test_simulate_rosbag2_writes_a_bag_rosbags_opens(tmp_path: Path) -> None:
+    """--rosbag2 leaves a bag directory (recording + metadata.yaml) that the independent rosbags
+    reader opens, with every tick on /joint_states."""
+    from rosbags.rosbag2 import Reader as BagReader
+
+    out = tmp_path / "bag" / "wrist.mcap"
+    out.parent.mkdir()
+    assert main(["simulate", "wrist", "--rosbag2", "--out", str(out)]) == 0
+    assert (out.parent / "metadata.yaml").is_file()
+    n_ticks = len(load_recording(out).ticks)
+    with BagReader(out.parent) as reader:
+        counts = {c.topic: c.msgcount for c in reader.connections}
+    assert counts["/joint_states"] == n_ticks > 0

@@ -53,6 +53,9 @@ def register(app: typer.Typer) -> None:
         realtime: bool = typer.Option(
             False, "--realtime", help="Run at wall-clock pace (500 Hz) instead of headless."
         ),
+        rosbag2: bool = typer.Option(
+            False, "--rosbag2", help="Also write a rosbag2 metadata.yaml next to the recording."
+        ),
     ) -> None:
         """Run one scripted demonstration of the paper and record it.
 
@@ -112,6 +115,10 @@ def register(app: typer.Typer) -> None:
         if result.jitter is not None:
             typer.echo(f"timing: {result.jitter.summary()}")
         typer.echo(f"wrote {written}")
+        if rosbag2:
+            from teachapp.recording.rosbag2 import write_rosbag2_metadata
+
+            typer.echo(f"wrote {write_rosbag2_metadata(written)}")
 
     @app.command("plot")
     def plot(
