@@ -129,6 +129,65 @@ class _Operator(threading.Thread):
         self.app.drag_hand(self.cid, self.centre, self.wxyz, "end")
 
 
+def _external_browser_jitter(duration_s: float, executable: str) -> tuple[Any, float]:
+    """Control-loop timing with the browser as a separate process, as in real use.
+
+    Plain headless Chromium (no playwright: nothing of the browser runs in this process) shows
+    the page; the hand moves along the same circle through the session's spring hand; recording
+    is on. Returns (jitter stats, view frames per second)."""
+    import subprocess
+
+    from teachapp.webapp.serve import start_teach_server
+
+    with tempfile.TemporaryDirectory() as tmp, tempfile.TemporaryDirectory() as profile:
+        ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=False)
+        browser = subprocess.Popen(
+            [
+                executable,
+                *CHROMIUM_FLAGS,
+                f"--user-data-dir={profile}",
+                "--window-size=1024,640",
+                ts.url,
+            ],
+            stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL,
+        )
+        stop = threading.Event()
+        try:
+            _wait(lambda: len(ts.server.get_clients()) > 0, 30.0)
+            ts.session.start_recording("bench-external-browser")
+            tick = ts.session.view.latest
+            assert tick is not None
+            centre = np.array(tick.tcp_position_world_m)
+            quat = np.array(tick.tcp_quat_world_xyzw)
+
+            def operate() -> None:
+                t0 = time.perf_counter()
+                while not stop.wait(1 / 30):
+                    a = 2 * math.pi * (time.perf_counter() - t0) / 6.0
+                    offset = 0.08 * np.array([math.cos(a) - 1.0, math.sin(a), 0.0])
+                    ts.session.hand.set_target(centre + offset, quat)
+                ts.session.hand.release()
+
+            operator = threading.Thread(target=operate, name="bench-operator", daemon=True)
+            operator.start()
+            time.sleep(2.0)  # warm-up: first scene sent, page rendering
+            _reset_stats(ts.session.runner)
+            frames0, t0 = ts.app.stats.frames, time.perf_counter()
+            time.sleep(duration_s)
+            stats = ts.session.runner.stats()
+            rate = (ts.app.stats.frames - frames0) / (time.perf_counter() - t0)
+            stop.set()
+            operator.join()
+            ts.session.stop_recording()
+        finally:
+            stop.set()
+            browser.terminate()
+            browser.wait(10)
+            ts.close()
+    return stats, rate
+
+
 def run(quick: bool) -> None:
     """Measure and print (module docstring)."""
     import psutil
@@ -235,9 +294,20 @@ def run(quick: bool) -> None:
             pw.stop()
             ts.close()
 
+    print(
+        f"browser as its own process (plain Chromium, no playwright here) for {duration_s:.0f} s …",
+        flush=True,
+    )
+    ext, ext_rate = _external_browser_jitter(duration_s, executable)
     print(f"{'control thread':<28} {priority}")
     print(_jitter_line("baseline (loop alone)", base))
     print(_jitter_line("with browser + recording", st))
+    print(_jitter_line("browser process + recording", ext))
+    print(
+        f"{'':<28} (the row above: what a user's own browser costs; the row before it also "
+        "runs playwright inside this process, which shares the interpreter lock)"
+    )
+    print(f"{'view update rate, browser process':<28} {ext_rate:.1f} Hz")
     if base.lateness_p99_s > 0:
         print(f"{'ratio p99 lateness':<28} {st.lateness_p99_s / base.lateness_p99_s:.2f}× baseline")
     print(f"{'view update rate':<28} {frames / elapsed:.1f} Hz (target ≥ 30 Hz)")
