@@ -16,7 +16,9 @@ along a slow circle as a dragging worker would (target updates at 30 Hz). Printe
 - key press → waypoint stored: from ``page.keyboard.press("w")`` to the waypoint reaching the
   recorder on the control thread, and the server's part of it (viser's command callback →
   stored);
-- CPU per core over the measurement (psutil), and this process's and Chromium's share.
+- CPU per core over the measurement (psutil), and this process's and Chromium's share;
+- the control-loop timing again with the browser as a separate process (plain headless
+  Chromium, no playwright in this process: the set-up of a real user), recording on.
 
 ``serve`` gives the control thread real-time scheduling when the OS allows it
 (:func:`teachapp.webapp.session.raise_thread_priority`); the baseline gets the same.
