@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from webapp_helpers import FakeClient, wait_ticks
 
 from teachapp.control.params import ControllerParams
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription, T_world_base
@@ -25,21 +26,6 @@ DX = np.array([0.1, 0.0, 0.0])  # [m] a hand offset
 TOKEN = "test-token-123"
 HOLDER = 101
 WATCHER = 202
-
-
-class FakeClient:
-    """Stands in for viser's ClientHandle: collects toasts and downloads."""
-
-    def __init__(self, client_id: int) -> None:
-        self.client_id = client_id
-        self.toasts: list[str] = []
-        self.downloads: list[tuple[str, bytes]] = []
-
-    def add_notification(self, title: str, body: str, **_: Any) -> None:
-        self.toasts.append(title)
-
-    def send_file_download(self, name: str, content: bytes) -> None:
-        self.downloads.append((name, content))
 
 
 @pytest.fixture(scope="module")
@@ -58,16 +44,6 @@ def holder(ts: TeachServer) -> FakeClient:
     ts.app.drag_hand(HOLDER, np.zeros(3), (1.0, 0.0, 0.0, 0.0), "end")
     ts.app.commands.debounce._last.clear()
     return client
-
-
-def wait_ticks(ts: TeachServer, n: int = 50, timeout_s: float = 5.0) -> None:
-    """Wait until the control loop ran ``n`` more ticks."""
-    start = ts.session.view.n_ticks
-    t_end = time.monotonic() + timeout_s
-    while ts.session.view.n_ticks < start + n:
-        if time.monotonic() > t_end:
-            raise AssertionError("the control loop is not ticking")
-        time.sleep(0.005)
 
 
 def press(ts: TeachServer, key: str, client: FakeClient) -> None:

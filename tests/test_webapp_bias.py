@@ -8,11 +8,11 @@ nothing. The button is driven through the callbacks viser registered for it.
 
 from __future__ import annotations
 
-import time
 from typing import Any
 
 import numpy as np
 import pytest
+from webapp_helpers import FakeClient, wait_ticks
 
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.reader import load_recording
@@ -25,17 +25,6 @@ BIAS_SENSOR = (3.0, -2.5, 4.0, 0.35, -0.3, 0.4)  # [N, N·m] well beyond the dea
 TOKEN = "bias-token-456"
 HOLDER = 11
 WATCHER = 22
-
-
-class FakeClient:
-    """Stands in for viser's ClientHandle: collects the toasts (title, body)."""
-
-    def __init__(self, client_id: int) -> None:
-        self.client_id = client_id
-        self.toasts: list[tuple[str, str]] = []
-
-    def add_notification(self, title: str, body: str, **_: Any) -> None:
-        self.toasts.append((title, body))
 
 
 def biased_server(tmp_path: Any, *, zero_bias: bool) -> TeachServer:
@@ -56,15 +45,6 @@ def ts(tmp_path: Any) -> Any:
     server = biased_server(tmp_path, zero_bias=False)
     yield server
     server.close()
-
-
-def wait_ticks(ts: TeachServer, n: int = 20, timeout_s: float = 5.0) -> None:
-    start = ts.session.view.n_ticks
-    t_end = time.monotonic() + timeout_s
-    while ts.session.view.n_ticks < start + n:
-        if time.monotonic() > t_end:
-            raise AssertionError("the control loop is not ticking")
-        time.sleep(0.005)
 
 
 def seen_force_n(ts: TeachServer) -> float:
@@ -105,7 +85,7 @@ def test_zero_button_removes_bias_and_is_recorded(ts: TeachServer) -> None:
     tick = ts.session.loop.last_tick
     assert tick is not None
     assert float(np.linalg.norm(tick.wrench_ext_base[3:])) < 1e-6
-    title, body = holder.toasts[-1]
+    title, body = holder.toasts[-1], holder.toast_bodies[-1]
     assert title == "FT sensor zeroed"
     assert f"{BIAS_SENSOR[0]:+.2f}" in body and "N·m" in body
 
@@ -128,7 +108,7 @@ def test_watcher_cannot_zero(ts: TeachServer) -> None:
     np.testing.assert_array_equal(ts.session.bias_sensor, np.zeros(6))
     assert seen_force_n(ts) > 1.0
     assert not any(e.kind == "bias" for e in ts.session.loop.recent_events)
-    assert watcher.toasts and watcher.toasts[-1][0] == "Watching only"
+    assert watcher.toasts and watcher.toasts[-1] == "Watching only"
 
 
 def test_zero_refused_while_hand_holds(ts: TeachServer) -> None:
@@ -140,7 +120,7 @@ def test_zero_refused_while_hand_holds(ts: TeachServer) -> None:
     assert ts.app.drag_hand(HOLDER, tcp + np.array([0.05, 0.0, 0.0]), None, "start")
     click_zero(ts, holder)
     np.testing.assert_array_equal(ts.session.bias_sensor, np.zeros(6))
-    assert holder.toasts[-1][0] == "Zeroing refused"
+    assert holder.toasts[-1] == "Zeroing refused"
 
 
 def test_tare_at_start(tmp_path: Any) -> None:

@@ -22,7 +22,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -183,14 +183,7 @@ def plot_loaded(
 
     # Fig. 8: elbow.
     fig, (ax_u, ax_l) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    ax_u.plot(sig.t_s, sig.f_ext_n, color="tab:blue", label="|f_ext| [N]")
-    ax_u.plot(sig.t_s, sig.f_elbow_n, color="tab:blue", linestyle="-.", label="|f̃_q3| [N]")
-    ax_u.set_ylabel("force [N]")
-    ax_u2 = ax_u.twinx()
-    ax_u2.plot(sig.t_s, sig.tau_ext_nm, color="tab:red", label="|τ_ext| [N·m]")
-    ax_u2.plot(sig.t_s, sig.tau_elbow_nm, color="tab:red", linestyle="-.", label="|τ̃_q3| [N·m]")
-    ax_u2.set_ylabel("torque [N·m]")
-    _legend(ax_u, ax_u2)
+    _operator_vs_guard(ax_u, sig, sig.f_elbow_n, sig.tau_elbow_nm, "q3")
     ax_u.set_title(f"{title}: elbow (joint 3)")
     q3 = sig.q_rad[:, 2]
     sign3 = 1.0 if float(np.median(q3)) >= 0.0 else -1.0
@@ -209,14 +202,7 @@ def plot_loaded(
 
     # Fig. 10: wrist.
     fig, (ax_u, ax_l) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
-    ax_u.plot(sig.t_s, sig.f_ext_n, color="tab:blue", label="|f_ext| [N]")
-    ax_u.plot(sig.t_s, sig.f_wrist_n, color="tab:blue", linestyle="-.", label="|f̃_q5| [N]")
-    ax_u.set_ylabel("force [N]")
-    ax_u2 = ax_u.twinx()
-    ax_u2.plot(sig.t_s, sig.tau_ext_nm, color="tab:red", label="|τ_ext| [N·m]")
-    ax_u2.plot(sig.t_s, sig.tau_wrist_nm, color="tab:red", linestyle="-.", label="|τ̃_q5| [N·m]")
-    ax_u2.set_ylabel("torque [N·m]")
-    _legend(ax_u, ax_u2)
+    _operator_vs_guard(ax_u, sig, sig.f_wrist_n, sig.tau_wrist_nm, "q5")
     ax_u.set_title(f"{title}: wrist (joint 5)")
     q5 = sig.q_rad[:, 4]
     negative = float(np.median(q5)) < 0.0
@@ -236,6 +222,18 @@ def plot_loaded(
     _mark_events([ax_u, ax_l], events, t0_ns)
     written.append(_save(fig, out_dir / f"{stem}_wrist.png"))
     return written
+
+
+def _operator_vs_guard(ax: Any, sig: Any, f_guard_n: Any, tau_guard_nm: Any, joint: str) -> None:
+    """Upper panel of Fig. 8 / 10: |f_ext|, |τ_ext| against the guard's |f̃|, |τ̃|."""
+    ax.plot(sig.t_s, sig.f_ext_n, color="tab:blue", label="|f_ext| [N]")
+    ax.plot(sig.t_s, f_guard_n, color="tab:blue", linestyle="-.", label=f"|f̃_{joint}| [N]")
+    ax.set_ylabel("force [N]")
+    ax2 = ax.twinx()
+    ax2.plot(sig.t_s, sig.tau_ext_nm, color="tab:red", label="|τ_ext| [N·m]")
+    ax2.plot(sig.t_s, tau_guard_nm, color="tab:red", linestyle="-.", label=f"|τ̃_{joint}| [N·m]")
+    ax2.set_ylabel("torque [N·m]")
+    _legend(ax, ax2)
 
 
 def _legend(ax: Axes, ax2: Axes) -> None:

@@ -1,0 +1,35 @@
+"""Helpers shared by the viser-level web app tests (no browser)."""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from teachapp.webapp.serve import TeachServer
+
+
+class FakeClient:
+    """Stands in for viser's ClientHandle: collects toasts (titles and bodies) and downloads."""
+
+    def __init__(self, client_id: int) -> None:
+        self.client_id = client_id
+        self.toasts: list[str] = []
+        self.toast_bodies: list[str] = []
+        self.downloads: list[tuple[str, bytes]] = []
+
+    def add_notification(self, title: str, body: str, **_: Any) -> None:
+        self.toasts.append(title)
+        self.toast_bodies.append(body)
+
+    def send_file_download(self, name: str, content: bytes) -> None:
+        self.downloads.append((name, content))
+
+
+def wait_ticks(ts: TeachServer, n: int = 50, timeout_s: float = 5.0) -> None:
+    """Wait until the control loop ran ``n`` more ticks."""
+    start = ts.session.view.n_ticks
+    t_end = time.monotonic() + timeout_s
+    while ts.session.view.n_ticks < start + n:
+        if time.monotonic() > t_end:
+            raise AssertionError("the control loop is not ticking")
+        time.sleep(0.005)
