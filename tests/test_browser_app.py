@@ -189,7 +189,7 @@ def test_closing_the_page_releases_the_hand(live: tuple[TeachServer, Any]) -> No
     page.close()
     wait_until(lambda: not ts.session.hand.holding, timeout_s=5.0, what="release on disconnect")
     assert ts.app.gate.holder is None
-    n = ts.session.view.n_ticks
-    wait_until(lambda: ts.session.view.n_ticks > n + 5, what="ticks")
+    n = ts.session.n_ticks
+    wait_until(lambda: ts.session.n_ticks > n + 5, what="ticks")
     tick = ts.session.view.latest
     assert tick is not None and np.allclose(tick.qd_rad_s, 0.0)

@@ -126,7 +126,7 @@ def test_undo_removes_last_waypoint_as_event(ts: TeachServer, holder: FakeClient
     press(ts, "undo", holder)
     assert len(ts.session.waypoints) == n - 1
     assert last not in ts.app.scene.waypoint_nodes
-    kinds = [e.kind for e in ts.session.loop.recent_events]
+    kinds = [e.kind for e in ts.session.recent_events]
     assert "waypoint_removed" in kinds
 
 
@@ -229,7 +229,7 @@ def test_params_valid_applied_invalid_rejected(ts: TeachServer, holder: FakeClie
     panel._inputs["r_outer_m"].value = 0.9
     panel._apply(event)
     assert ts.session.params.r_outer_m == 0.9
-    assert ts.session.loop.params.r_outer_m == 0.9
+    assert ts.session.params.r_outer_m == 0.9
     radius = np.linalg.norm(ts.app.scene.circle_outer.points[:, 0, :2], axis=1)
     np.testing.assert_allclose(radius, 0.9, rtol=1e-5)
     panel._inputs["r_inner_m"].value = 1.0

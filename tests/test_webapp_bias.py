@@ -8,6 +8,7 @@ nothing. The button is driven through the callbacks viser registered for it.
 
 from __future__ import annotations
 
+import functools
 from typing import Any
 
 import numpy as np
@@ -29,13 +30,13 @@ WATCHER = 22
 
 def biased_server(tmp_path: Any, *, zero_bias: bool) -> TeachServer:
     desc = RobotDescription()
-    backend = SimulatedChimera(desc, config=SimConfig(sensor_bias_sensor=BIAS_SENSOR))
+    backend = functools.partial(SimulatedChimera, config=SimConfig(sensor_bias_sensor=BIAS_SENSOR))
     return start_teach_server(
         desc=desc,
         port=0,
         recordings_dir=tmp_path,
         token=AccessToken(TOKEN),
-        backend=backend,
+        backend_factory=backend,
         zero_bias=zero_bias,
     )
 
@@ -49,7 +50,7 @@ def ts(tmp_path: Any) -> Any:
 
 def seen_force_n(ts: TeachServer) -> float:
     """|f| of the wrench the controller used in the latest tick [N]."""
-    tick = ts.session.loop.last_tick
+    tick = ts.session.last_tick()
     assert tick is not None
     return float(np.linalg.norm(tick.wrench_ext_base[:3]))
 
@@ -82,7 +83,7 @@ def test_zero_button_removes_bias_and_is_recorded(ts: TeachServer) -> None:
     np.testing.assert_allclose(ts.session.bias_sensor, BIAS_SENSOR, atol=1e-9)
     wait_ticks(ts)
     assert seen_force_n(ts) < 1e-6
-    tick = ts.session.loop.last_tick
+    tick = ts.session.last_tick()
     assert tick is not None
     assert float(np.linalg.norm(tick.wrench_ext_base[3:])) < 1e-6
     title, body = holder.toasts[-1], holder.toast_bodies[-1]
@@ -107,7 +108,7 @@ def test_watcher_cannot_zero(ts: TeachServer) -> None:
     wait_ticks(ts)
     np.testing.assert_array_equal(ts.session.bias_sensor, np.zeros(6))
     assert seen_force_n(ts) > 1.0
-    assert not any(e.kind == "bias" for e in ts.session.loop.recent_events)
+    assert not any(e.kind == "bias" for e in ts.session.recent_events)
     assert watcher.toasts and watcher.toasts[-1] == "Watching only"
 
 
@@ -116,7 +117,7 @@ def test_zero_refused_while_hand_holds(ts: TeachServer) -> None:
     the bias stays zero."""
     holder = FakeClient(HOLDER)
     assert ts.app.take_control(HOLDER, TOKEN, holder)
-    tcp = np.asarray(ts.session.loop.last_tick.tcp_position_world_m)  # type: ignore[union-attr]
+    tcp = np.asarray(ts.session.last_tick().tcp_position_world_m)
     assert ts.app.drag_hand(HOLDER, tcp + np.array([0.05, 0.0, 0.0]), None, "start")
     click_zero(ts, holder)
     np.testing.assert_array_equal(ts.session.bias_sensor, np.zeros(6))
@@ -133,6 +134,6 @@ def test_tare_at_start(tmp_path: Any) -> None:
         np.testing.assert_allclose(ts.session.bias_sensor, BIAS_SENSOR, atol=1e-9)
         wait_ticks(ts)
         assert seen_force_n(ts) < 1e-6
-        assert any(e.kind == "bias" for e in ts.session.loop.recent_events)
+        assert any(e.kind == "bias" for e in ts.session.recent_events)
     finally:
         ts.close()

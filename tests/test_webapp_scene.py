@@ -305,7 +305,7 @@ def test_teach_server_runs_barrier_guards_by_default(tmp_path: Path) -> None:
     and the page's "Table 1 defaults" keep that profile."""
     ts = start_teach_server(port=0, recordings_dir=tmp_path, token=False)
     try:
-        assert ts.session.loop.params.guard_profile == "barrier"
+        assert ts.session.params.guard_profile == "barrier"
         assert ts.app.params_panel.defaults.guard_profile == "barrier"
         assert ts.app.params_panel.values()["guard_profile"] == "barrier"
     finally:

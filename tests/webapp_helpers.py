@@ -27,9 +27,9 @@ class FakeClient:
 
 def wait_ticks(ts: TeachServer, n: int = 50, timeout_s: float = 5.0) -> None:
     """Wait until the control loop ran ``n`` more ticks."""
-    start = ts.session.view.n_ticks
+    start = ts.session.n_ticks
     t_end = time.monotonic() + timeout_s
-    while ts.session.view.n_ticks < start + n:
+    while ts.session.n_ticks < start + n:
         if time.monotonic() > t_end:
             raise AssertionError("the control loop is not ticking")
         time.sleep(0.005)

@@ -5,23 +5,26 @@ Example::
     teachapp bench web            # 60 s measurement
     teachapp bench web --quick    # 10 s
 
-Set-up: ``teachapp serve`` in-process (simulated robot, 500 Hz control thread, view thread),
-one headless Chromium (playwright) on the page holding control, recording on, the hand driven
-along a slow circle as a dragging worker would (target updates at 30 Hz). Printed:
+Set-up: ``teachapp serve`` in-process (simulated robot and 500 Hz control loop in the control
+process, view thread and viser here), one headless Chromium (playwright) on the page holding
+control, recording on, the hand driven along a slow circle as a dragging worker would (target
+updates at 30 Hz). Printed:
 
 - control-loop period and lateness (median, p99, max) and missed deadlines (> one period late),
-  with the same figures for a baseline measured first in the same run: the control loop alone
+  with the same figures for a baseline measured first in the same run: the control process alone
   (no viser, no browser, no recording);
 - the view update rate (frames drawn by the view thread per second);
-- key press → waypoint stored: from ``page.keyboard.press("w")`` to the waypoint reaching the
-  recorder on the control thread, and the server's part of it (viser's command callback →
-  stored);
+- key press → waypoint stored, three ways: from the key event's own time stamp in the page
+  (``KeyboardEvent.timeStamp``: when the browser received the key, before it waited for the busy
+  page) to the waypoint reaching this process from the control process; from
+  ``page.keyboard.press("w")`` (adds playwright's injection); and the server's part (viser's
+  command callback → stored);
 - CPU per core over the measurement (psutil), and this process's and Chromium's share;
 - the control-loop timing again with the browser as a separate process (plain headless
   Chromium, no playwright in this process: the set-up of a real user), recording on.
 
-``serve`` gives the control thread real-time scheduling when the OS allows it
-(:func:`teachapp.webapp.session.raise_thread_priority`); the baseline gets the same.
+The control thread runs real-time (SCHED_FIFO) when the OS allows it
+(:mod:`teachapp.runtime.priority`), in the baseline too.
 
 Numbers only, never asserted. Without Chromium or playwright it says so and measures nothing.
 """
@@ -48,9 +51,15 @@ def _chromium() -> str | None:
     return find_chromium()
 
 
-def _reset_stats(runner: Any) -> None:
-    """Restart the runner's jitter statistics (so start-up is not measured)."""
-    runner.reset_stats()
+KEY_STAMPS_JS = """() => {
+  window.__teachappKeys = [];
+  document.addEventListener("keydown", (e) => {
+    if (e.key !== "w" || e.repeat) return;
+    window.__teachappKeys.push(performance.timeOrigin + e.timeStamp);
+  }, true);
+}"""
+"""Records, in the page, the wall-clock time [ms since the epoch] at which each W key event was
+created (``KeyboardEvent.timeStamp``), before the page's busy main thread got to it."""
 
 
 def _jitter_line(name: str, st: Any) -> str:
@@ -63,27 +72,20 @@ def _jitter_line(name: str, st: Any) -> str:
 
 
 def _baseline(duration_s: float) -> Any:
-    """The control loop alone at 500 Hz: no viser, no browser, no recording."""
-    from teachapp.control.params import ControllerParams
+    """The control process alone at 500 Hz: no viser, no browser, no recording."""
     from teachapp.kinematics.mobile_manipulator import RobotDescription
-    from teachapp.robot.sim import SimulatedChimera
-    from teachapp.runtime.loop import ControlLoop
-    from teachapp.runtime.realtime import RealtimeRunner
-    from teachapp.webapp.session import raise_thread_priority
+    from teachapp.webapp.session import TeachSession, serve_default_params
 
-    desc = RobotDescription()
-    loop = ControlLoop(desc, ControllerParams(), SimulatedChimera(desc))
-    loop.start()
-    runner = RealtimeRunner(loop, rate_hz=500.0)
-    runner.start()
-    raise_thread_priority(getattr(runner, "_thread", None))  # as serve does
-    time.sleep(0.5)
-    _reset_stats(runner)
-    time.sleep(duration_s)
-    st = runner.stats()
-    runner.stop()
-    loop.close()
-    return st
+    with tempfile.TemporaryDirectory() as tmp:
+        session = TeachSession(RobotDescription(), serve_default_params(), recordings_dir=Path(tmp))
+        session.start()
+        try:
+            time.sleep(0.5)
+            session.reset_stats()
+            time.sleep(duration_s)
+            return session.stats()
+        finally:
+            session.close()
 
 
 def _open_page(pw: Any, executable: str, url: str, *, width: int = 1280, height: int = 800) -> Any:
@@ -174,10 +176,10 @@ def _external_browser_jitter(duration_s: float, executable: str) -> tuple[Any, f
             operator = threading.Thread(target=operate, name="bench-operator", daemon=True)
             operator.start()
             time.sleep(2.0)  # warm-up: first scene sent, page rendering
-            _reset_stats(ts.session.runner)
+            ts.session.reset_stats()
             frames0, t0 = ts.app.stats.frames, time.perf_counter()
             time.sleep(duration_s)
-            stats = ts.session.runner.stats()
+            stats = ts.session.stats()
             rate = (ts.app.stats.frames - frames0) / (time.perf_counter() - t0)
             stop.set()
             operator.join()
@@ -242,19 +244,21 @@ def run(quick: bool) -> None:
             for p in [proc, *chrome]:
                 p.cpu_percent(None)
             psutil.cpu_percent(percpu=True)
-            _reset_stats(ts.session.runner)
+            ts.session.reset_stats()
             frames0, t0 = ts.app.stats.frames, time.perf_counter()
             latencies: list[float] = []
+            from_event: list[float] = []
             server_part: list[float] = []
             page_round_trips: list[float] = []
             callback_times: list[float] = []
             handler = ts.app.commands.handlers["waypoint"]
 
             def timed_handler(client_id: Any, client: Any) -> None:
-                callback_times.append(time.perf_counter())
+                callback_times.append(time.time())
                 handler(client_id, client)
 
             ts.app.commands.handlers["waypoint"] = timed_handler
+            page.evaluate(KEY_STAMPS_JS)
             key_every_s = duration_s / (n_keys + 1)
             t_next = t0 + key_every_s
             while time.perf_counter() - t0 < duration_s:
@@ -265,18 +269,21 @@ def run(quick: bool) -> None:
                     t_eval = time.perf_counter()
                     page.evaluate("0")
                     page_round_trips.append(time.perf_counter() - t_eval)
-                    t_press = time.perf_counter()
+                    t_press = time.time()
                     page.keyboard.press("w")
                     if _wait(lambda n=n: len(ts.session.view.waypoint_times) > n, 2.0):
                         stored = ts.session.view.waypoint_times[-1]
                         latencies.append(stored - t_press)
                         if callback_times:
                             server_part.append(stored - callback_times[-1])
+                        stamps = page.evaluate("window.__teachappKeys")
+                        if stamps:
+                            from_event.append(stored - float(stamps[-1]) * 1e-3)
                     t_next += key_every_s
                 time.sleep(0.01)
             elapsed = time.perf_counter() - t0
             load = os.getloadavg()
-            st = ts.session.runner.stats()
+            st = ts.session.stats()
             frames = ts.app.stats.frames - frames0
             cores = psutil.cpu_percent(percpu=True)
             cpu_self = proc.cpu_percent(None)
@@ -315,11 +322,17 @@ def run(quick: bool) -> None:
     print(f"{'view update rate':<28} {frames / elapsed:.1f} Hz (target ≥ 30 Hz)")
     if latencies:
         lat_ms = sorted(v * 1e3 for v in latencies)
+        if from_event:
+            ev = sorted(v * 1e3 for v in from_event)
+            print(
+                f"{'key W → waypoint stored':<28} median {statistics.median(ev):.1f} ms  "
+                f"p99 {float(np.percentile(ev, 99)):.1f} ms  max {ev[-1]:.1f} ms over {len(ev)} "
+                "presses, from the key event's time stamp in the page (target < 100 ms)"
+            )
         p99 = float(np.percentile(lat_ms, 99))
         print(
-            f"{'key W → waypoint stored':<28} median {statistics.median(lat_ms):.1f} ms  "
-            f"p99 {p99:.1f} ms  max {lat_ms[-1]:.1f} ms over {len(lat_ms)} presses "
-            "(target < 100 ms)"
+            f"{'  from keyboard.press()':<28} median {statistics.median(lat_ms):.1f} ms  "
+            f"p99 {p99:.1f} ms  max {lat_ms[-1]:.1f} ms (adds playwright's key injection)"
         )
         if server_part:
             srv = sorted(v * 1e3 for v in server_part)
@@ -343,6 +356,22 @@ def run(quick: bool) -> None:
         + f" | this process {cpu_self:.0f}% of a core, Chromium {cpu_chrome:.0f}%"
         + f" | load average {load[0]:.1f} on {psutil.cpu_count()} cores"
     )
+
+
+def _walk(session: Any, path: Any, stop: threading.Event, rate_hz: float = 50.0) -> None:
+    """Move the hand along ``path`` (control time [s] → target or None) at ``rate_hz`` [Hz],
+    as a browser drag would, until ``stop`` is set or the path ends."""
+    from teachapp.runtime.loop import quat_xyzw_of_matrix
+
+    while not stop.wait(1.0 / rate_hz):
+        tick = session.view.latest
+        target = None if tick is None else path(tick.t_ns * 1e-9)
+        if target is None:
+            break
+        p_world_m, R_world = target
+        quat = None if R_world is None else np.array(quat_xyzw_of_matrix(R_world.tolist()))
+        session.hand.set_target(p_world_m, quat)
+    session.hand.release()
 
 
 def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Path:
@@ -372,11 +401,12 @@ def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Pat
             pull = np.array([-0.35, -0.1, 0.0])  # [m] out of the ring: Pull-Mode
             ts.app.drag_hand(cid, p0 + pull, None, "start")
             # The hand walks on backwards at 0.2 m/s, the base follows (forces stay visible).
-            ts.session.hand.follow(
-                linear_path(
-                    p0 + pull, np.array([-0.2, -0.05, 0.0]), start_s=tick.t_ns * 1e-9, move_s=60.0
-                )
+            walk = linear_path(
+                p0 + pull, np.array([-0.2, -0.05, 0.0]), start_s=tick.t_ns * 1e-9, move_s=60.0
             )
+            walking = threading.Event()
+            walker = threading.Thread(target=_walk, args=(ts.session, walk, walking), daemon=True)
+            walker.start()
             time.sleep(2.5)
             page.keyboard.press("w")
             time.sleep(1.0)
@@ -385,6 +415,8 @@ def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Pat
             time.sleep(1.0)
             out.parent.mkdir(parents=True, exist_ok=True)
             page.screenshot(path=str(out))
+            walking.set()
+            walker.join()
             browser.close()
         finally:
             pw.stop()

@@ -19,6 +19,7 @@ import gc
 import socket
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -61,7 +62,7 @@ def check_host(host: str, *, allow_remote: bool) -> str | None:
 
 @dataclass
 class TeachServer:
-    """A running teaching page: server, session (control thread), app (view thread)."""
+    """A running teaching page: server, session (control process), app (view thread)."""
 
     server: viser.ViserServer
     session: TeachSession
@@ -97,16 +98,17 @@ def start_teach_server(
     rate_hz: float = DEFAULT_RATE_HZ,
     token: TokenLike | bool | None = True,
     verbose: bool = False,
-    backend: RobotBackend | None = None,
+    backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
     zero_bias: bool = False,
 ) -> TeachServer:
     """Start control, the viser server and the view. ``token=True``: generate one; ``None`` or
     ``False``: no token (the first browser that asks holds control; tests only).
 
     ``params`` default: :func:`~teachapp.webapp.session.serve_default_params` (Table 1, barrier
-    guards). ``backend`` default: the simulated CHIMERA. ``zero_bias``: tare the force-torque
-    sensor once the first reading is in (nobody holds the hand yet); the event is
-    :attr:`TeachServer.bias_event`."""
+    guards). ``backend_factory(desc)`` builds the robot in the control process (picklable: a
+    module-level function or ``functools.partial``); default: the simulated CHIMERA.
+    ``zero_bias``: tare the force-torque sensor once the first reading is in (nobody holds the
+    hand yet); the event is :attr:`TeachServer.bias_event`."""
     desc = desc or RobotDescription()
     params = params or serve_default_params()
     if token is True:
@@ -118,7 +120,11 @@ def start_teach_server(
     recordings_dir = Path(recordings_dir)
     recordings_dir.mkdir(parents=True, exist_ok=True)
     session = TeachSession(
-        desc, params, recordings_dir=recordings_dir, rate_hz=rate_hz, backend=backend
+        desc,
+        params,
+        recordings_dir=recordings_dir,
+        rate_hz=rate_hz,
+        backend_factory=backend_factory,
     )
     if port != 0 and not _port_free(host, port):
         raise InvalidInputError(f"port {port} on {host} is in use; pick another with --port")
@@ -126,7 +132,7 @@ def start_teach_server(
     try:
         app = TeachApp(server, session, token=tok, replay_host=host)
         # Everything loaded so far (meshes, models) lives as long as the app: move it out of
-        # the garbage collector's sight so that full collections stay short (control jitter).
+        # the garbage collector's sight so that full collections stay short (view pauses).
         gc.collect()
         gc.freeze()
         session.start()
@@ -147,8 +153,8 @@ def tare_at_start(session: TeachSession, timeout_s: float = FIRST_READING_TIMEOU
     reading cannot be a bias (NaN, beyond the sensor range)."""
     session.release_hand()
     t_end = time.monotonic() + timeout_s
-    start = session.view.n_ticks
-    while session.view.n_ticks < start + 2:  # two ticks: the reading after the release
+    start = session.n_ticks
+    while session.n_ticks < start + 2:  # ticks after the release: a hands-off reading
         if time.monotonic() > t_end:
             raise SafetyFault(
                 f"no force-torque reading within {timeout_s:g} s: cannot tare the sensor "

@@ -2,24 +2,26 @@
 
 Data flow::
 
-    browser ─drag─▶ SpringHand.set_target                  (UI threads)
-                          │ (read each period)
-    RealtimeRunner 500 Hz ─▶ ControlLoop.tick ─▶ SimulatedChimera (operator = hand)
-                          │
-                          ├─▶ ViewSink (latest tick, plot history) ─▶ view thread ─▶ viser
-                          └─▶ DemoRecorder (while recording; its own writer thread)
+    browser ─drag─▶ HandProxy.set_target ──pipe──▶ SpringHand     ┐ control process
+    keys, buttons ─▶ TeachSession.<method> ─pipe─▶ ControlLoop    │ (teachapp.runtime.process):
+                                                     │ 500 Hz      │ robot, controller,
+                                                     └─▶ DemoRecorder (while recording)
+    view thread ◀─ ViewSink ◀──pipe── every 10th tick, every event and waypoint
 
-:class:`TeachSession` owns the robot, the hand, the loop and its runner, and the recorder. Its
-methods are called from UI threads; they set the hand's target (thread-safe) or queue work on
-the control thread through the runner (:meth:`RealtimeRunner.submit`: the loop is only ever
-touched by its own thread). Nothing here waits for the page.
+:class:`TeachSession` is the web server's handle on the control process: the robot, the hand the
+simulator feels, the loop, its runner and the recorder all live there
+(:class:`teachapp.runtime.process.ControlProcess`), so no thread of the web server (viser, the
+view, the plot) can delay a tick. Its methods are called from UI threads; the hand is fire and
+forget, the rest waits (at most :data:`CALL_TIMEOUT_S`) for the control thread's answer, which
+comes between two ticks. Nothing here waits for the page.
 """
 
 from __future__ import annotations
 
-import os
 import threading
 import time
+from collections import deque
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -27,17 +29,20 @@ import numpy as np
 from numpy.typing import NDArray
 
 from teachapp.control.params import ControllerParams, GuardProfileName, load_params
-from teachapp.errors import RecordingError, SafetyFault
+from teachapp.errors import RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend
 from teachapp.robot.operator import SpringHand
+from teachapp.runtime.process import ControlProcess, ControlSpec, TickStatus
+from teachapp.runtime.realtime import JitterStats
+from teachapp.safety.config import SafetyConfig
 from teachapp.webapp.snapshot import ViewSink
 
 Array = NDArray[np.float64]
 
 DEFAULT_RATE_HZ = 500.0  # [Hz]
-CALL_TIMEOUT_S = 2.0  # [s] longest wait for the control thread to run a request
+CALL_TIMEOUT_S = 2.0  # [s] longest wait for the control process to answer
 
 
 SERVE_GUARD_PROFILE: GuardProfileName = "barrier"
@@ -77,29 +82,44 @@ def default_task_name(now: float | None = None) -> str:
     return time.strftime("demo-%Y%m%d-%H%M%S", time.localtime(now))
 
 
-REALTIME_PRIORITY = 10  # SCHED_FIFO priority of the control thread when allowed (1..99)
+class HandProxy:
+    """The operator's hand as the web server sees it: validated and mirrored here, applied in
+    the control process (where the simulator feels it).
 
+    Same interface as :class:`teachapp.robot.operator.SpringHand` for the page: ``set_target``,
+    ``release``, ``holding``, ``target(t_s)`` (the mirror, to draw the hand)."""
 
-def raise_thread_priority(thread: threading.Thread | None) -> str:
-    """Best effort: give the control thread real-time scheduling (Linux ``SCHED_FIFO``) so
-    that a busy machine (a browser rendering in software, other processes) does not delay its
-    ticks. Needs CAP_SYS_NICE (root, or ``setcap``); returns what was done, never raises.
+    def __init__(self, process: ControlProcess) -> None:
+        self._process = process
+        self._mirror = SpringHand()
 
-    The thread sleeps most of each period (a tick takes ≈ 0.3 ms of 2 ms), so it cannot starve
-    the rest of the machine."""
-    tid = getattr(thread, "native_id", None)
-    sched = getattr(os, "sched_setscheduler", None)
-    if tid is None or sched is None or not hasattr(os, "SCHED_FIFO"):
-        return "normal priority (real-time scheduling not available here)"
-    try:
-        sched(tid, os.SCHED_FIFO, os.sched_param(REALTIME_PRIORITY))
-    except (PermissionError, OSError) as exc:
-        return f"normal priority (real-time scheduling refused: {exc.strerror or exc})"
-    return f"real-time priority (SCHED_FIFO {REALTIME_PRIORITY})"
+    def set_target(self, position_world_m: Array, quat_world_xyzw: Array | None = None) -> None:
+        """Hold the hand at this pose (Σ_W [m], quaternion x, y, z, w); raises
+        :class:`InvalidInputError` for a non-finite pose, here, before anything is sent."""
+        self._mirror.set_target(position_world_m, quat_world_xyzw)
+        p = np.array(position_world_m, dtype=float).reshape(3)
+        q = None if quat_world_xyzw is None else np.array(quat_world_xyzw, dtype=float)
+        self._process.send_hand(p, q)
+
+    def release(self) -> None:
+        """Let go (also when the control process is gone: nothing to hold then)."""
+        self._mirror.release()
+        try:
+            self._process.send_release()
+        except Exception:  # the control process is gone: the robot is not driven anyway
+            pass
+
+    @property
+    def holding(self) -> bool:
+        return self._mirror.holding
+
+    def target(self, t_s: float) -> Any:
+        return self._mirror.target(t_s)
 
 
 class TeachSession:
-    """Simulated robot + controller at a fixed rate, a spring hand, optional recording."""
+    """The robot under the controller at a fixed rate in its own process, a spring hand, an
+    optional recording; the web server's handle on all of it (module docstring)."""
 
     def __init__(
         self,
@@ -108,67 +128,77 @@ class TeachSession:
         *,
         recordings_dir: Path,
         rate_hz: float = DEFAULT_RATE_HZ,
-        backend: RobotBackend | None = None,
-        supervisor: Any = "default",
-        hand: SpringHand | None = None,
+        backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
+        safety: SafetyConfig | None = None,
+        supervised: bool = True,
+        realtime: bool = True,
     ) -> None:
-        from teachapp.runtime.loop import ControlLoop
-        from teachapp.runtime.realtime import RealtimeRunner
-
+        """``backend_factory(desc)`` builds the robot in the control process (picklable; default
+        the simulated CHIMERA). ``safety``: the supervisor's configuration (default
+        :class:`SafetyConfig`); ``supervised=False``: no supervisor (tests only)."""
         self.desc = desc
         self._params = params
         self.recordings_dir = Path(recordings_dir)
         self.rate_hz = float(rate_hz)
-        self.hand = hand or SpringHand()
-        if backend is None:
-            from teachapp.robot.sim import SimulatedChimera
-
-            backend = SimulatedChimera(desc)
-        self.backend = backend
-        set_operator = getattr(backend, "set_operator", None)
-        if set_operator is not None:
-            set_operator(self.hand)
-        if supervisor == "default":
-            # The safety supervisor: bias and dead band, NaN/stale input, joint speed scaling
-            # (a hard pull is slowed down instead of raising a protective stop).
-            from teachapp.safety.config import SafetyConfig
-            from teachapp.safety.supervisor import SafetySupervisor
-
-            supervisor = SafetySupervisor(desc, SafetyConfig(), 1.0 / self.rate_hz)
-        self.supervisor = supervisor
-        self.view = ViewSink(rate_hz=self.rate_hz)
-        self.loop = ControlLoop(desc, params, backend, sinks=(self.view,), supervisor=supervisor)
-        self.runner = RealtimeRunner(self.loop, rate_hz=self.rate_hz)
-        self._recorder: Any = None
+        spec = ControlSpec(
+            desc=desc,
+            params=params,
+            rate_hz=self.rate_hz,
+            backend_factory=backend_factory,
+            safety=(safety or SafetyConfig()) if supervised else None,
+            realtime=realtime,
+        )
+        self.view = ViewSink(rate_hz=self.rate_hz / spec.forward_every, decimation=1)
+        self.recent_events: deque[EventRecord] = deque(maxlen=200)
+        """The last events of the control loop (as they arrived here)."""
+        self.process = ControlProcess(
+            spec, on_tick=self._on_tick, on_event=self._on_event, on_waypoint=self.view.log_waypoint
+        )
+        self.hand = HandProxy(self.process)
         self._recording_path: Path | None = None
         self._rec_lock = threading.Lock()
         self._started = False
         self.realtime_priority = ""
         """How the control thread is scheduled (set by :meth:`start`)."""
 
+    def _on_tick(self, tick: Any, status: TickStatus) -> None:
+        self.view.log_tick(tick)
+
+    def _on_event(self, event: EventRecord) -> None:
+        self.recent_events.append(event)
+        self.view.log_event(event)
+
     # --- lifecycle ------------------------------------------------------------------------
     def start(self) -> None:
-        """Connect the robot and start the control thread."""
+        """Start the control process (robot connected, loop ticking)."""
         if self._started:
             return
-        self.loop.start()
-        self.runner.start()
+        info = self.process.start()
+        self._params = info.get("params", self._params)
+        self.realtime_priority = str(info.get("priority", ""))
         self._started = True
-        self.realtime_priority = raise_thread_priority(self.runner.thread)
-
-    def _call(self, fn: Any, timeout_s: float = CALL_TIMEOUT_S) -> Any:
-        """Run ``fn(loop)`` on the control thread and wait for its result."""
-        return self.runner.submit(fn).result(timeout=timeout_s)
 
     def close(self) -> Path | None:
-        """Stop recording (the file is finished), release the hand, stop control; idempotent."""
-        path = self.stop_recording()
+        """Finish a recording, release the hand, stop control; idempotent. Returns the finished
+        recording's path, if one was running."""
+        path = self.stop_recording() if self.process.alive else None
         self.hand.release()
         if self._started:
-            self.runner.stop()
-            self.loop.close()
+            last = self.process.close()
+            path = path or last
             self._started = False
         return path
+
+    @property
+    def error(self) -> str | None:
+        """Why the control process ended or failed, if it did."""
+        return self.process.error
+
+    @property
+    def n_ticks(self) -> int:
+        """Control ticks run so far (as of the latest tick that reached the view)."""
+        status = self.process.status
+        return 0 if status is None else status.n_ticks
 
     # --- the hand -------------------------------------------------------------------------
     def set_hand_target(self, position_world_m: Array, quat_world_xyzw: Array | None) -> None:
@@ -180,81 +210,88 @@ class TeachSession:
 
     def grab_hand(self) -> None:
         """The operator takes the hand: undo an operator stop (the robot may move again)."""
-        if self.loop.halted:
-            self.runner.resume()
+        self.process.call("grab")
 
     def stop(self) -> None:
         """Operator stop: release the hand and halt the robot (until the hand is grabbed again
-        or P is pressed)."""
+        or P is pressed). Never raises: a control process that is gone does not move anything."""
         self.hand.release()
-        self.runner.halt()
+        try:
+            self.process.call("halt")
+        except Exception:
+            pass
 
     @property
     def halted(self) -> bool:
-        return self.loop.halted
+        """The operator stop is on (as of the latest tick that reached the view)."""
+        status = self.process.status
+        return bool(status is not None and status.halted)
 
     def reset_protective_stop(self) -> None:
         """Clear a protective stop and an operator stop."""
-        self._call(lambda loop: (loop.reset_protective_stop(), loop.resume()))
+        self.process.call("reset_protective_stop")
 
     # --- parameters -----------------------------------------------------------------------
     @property
     def params(self) -> ControllerParams:
+        """The controller's parameters, as the control process confirmed them."""
         return self._params
 
     def set_params(self, params: ControllerParams) -> None:
         """Apply validated parameters from the next tick on."""
-        self._call(lambda loop: loop.set_params(params))
-        self._params = params
+        self._params = self.process.call("set_params", params)
 
     # --- force-torque sensor ---------------------------------------------------------------
     def zero_ft_bias(self) -> EventRecord:
         """Tare the force-torque sensor: its last raw reading becomes the bias (on the control
-        thread, between two ticks); returns the ``bias`` event, also given to every sink of the
-        loop (a recording keeps it).
+        thread, between two ticks); returns the ``bias`` event, which a recording also keeps.
 
         Nobody may touch the tool: refused (:class:`SafetyFault`) while the hand holds it, before
         the first valid reading, without a supervisor, or for an invalid reading.
         """
+        from teachapp.errors import SafetyFault
+
         if self.hand.holding:
             raise SafetyFault("release the hand before zeroing the force-torque sensor")
-
-        def run(loop: Any) -> EventRecord:
-            sup = loop.supervisor
-            if sup is None or not hasattr(sup, "zero_bias"):
-                raise SafetyFault("no safety supervisor: the force-torque bias cannot be zeroed")
-            raw = sup.last_raw_wrench_sensor
-            if raw is None:
-                raise SafetyFault("no valid force-torque reading yet: cannot zero the sensor")
-            tick = loop.last_tick
-            ev: EventRecord = sup.zero_bias(raw, tick.t_ns if tick is not None else None)
-            loop.emit_event(ev)
-            return ev
-
-        event: EventRecord = self._call(run)
+        event: EventRecord = self.process.call("zero_bias")
         return event
 
     @property
     def bias_sensor(self) -> Array | None:
         """The bias the supervisor removes, in Σ_S [N, N·m], or None without a supervisor."""
-        bias = getattr(self.supervisor, "bias_sensor", None)
-        return None if bias is None else np.asarray(bias, dtype=float)
+        bias: Array | None = self.process.call("bias")
+        return bias
 
     # --- waypoints ------------------------------------------------------------------------
     def mark_waypoint(self, label: str = "") -> WaypointRecord:
         """Store the current pose as a waypoint (on the control thread, between two ticks)."""
-        wp: WaypointRecord = self._call(lambda loop: loop.mark_waypoint(label))
+        wp: WaypointRecord = self.process.call("mark_waypoint", label)
         return wp
 
     def remove_last_waypoint(self) -> int | None:
         """Withdraw the last waypoint (an event); its index, or None if there is none."""
-        index: int | None = self._call(lambda loop: loop.remove_last_waypoint())
+        index: int | None = self.process.call("remove_last_waypoint")
         return index
 
     @property
     def waypoints(self) -> list[WaypointRecord]:
-        """Waypoints marked and not removed (a copy)."""
-        return list(self.loop.waypoints)
+        """Waypoints marked and not removed."""
+        wps: list[WaypointRecord] = self.process.call("waypoints")
+        return wps
+
+    def last_tick(self) -> Any:
+        """The control loop's latest tick, fetched now (the view's may be up to 10 ticks old)."""
+        return self.process.call("last_tick")
+
+    # --- timing ---------------------------------------------------------------------------
+    def stats(self) -> JitterStats:
+        """The control thread's jitter statistics."""
+        stats: JitterStats = self.process.call("stats")
+        return stats
+
+    def reset_stats(self) -> None:
+        """Restart the jitter statistics (so that start-up is not measured)."""
+        self.process.call("reset_stats")
 
     # --- recording ------------------------------------------------------------------------
     @property
@@ -263,36 +300,25 @@ class TeachSession:
         return self._recording_path
 
     def start_recording(self, task: str = "", note: str = "") -> Path:
-        """Start a recording named after ``task`` (or :func:`default_task_name`)."""
+        """Start a recording named after ``task`` (or :func:`default_task_name`); the control
+        process writes it."""
         from teachapp.recording.paths import safe_recording_path
-        from teachapp.recording.writer import DemoRecorder
 
         with self._rec_lock:
-            if self._recorder is not None:
+            if self._recording_path is not None:
                 raise RecordingError(f"already recording to {self._recording_path}")
             name = task.strip() or default_task_name()
             self.recordings_dir.mkdir(parents=True, exist_ok=True)
             path = safe_recording_path(self.recordings_dir, name)
-            recorder = DemoRecorder.create(
-                path,
-                description=self.desc,
-                params=self._params,
-                task=task.strip(),
-                note=note,
-                rate_hz=None,  # every tick
-            )
-            self._call(lambda loop: loop.add_sink(recorder))
-            self._recorder = recorder
+            self.process.call("start_recording", path, task.strip(), note)
             self._recording_path = path
             return path
 
     def stop_recording(self) -> Path | None:
         """Finish the recording; returns the final ``.mcap`` path, or None if not recording."""
         with self._rec_lock:
-            recorder, self._recorder = self._recorder, None
-            self._recording_path = None
-            if recorder is None:
+            if self._recording_path is None:
                 return None
-            self._call(lambda loop: loop.remove_sink(recorder))
-            final: Path = recorder.close()
+            self._recording_path = None
+            final: Path | None = self.process.call("stop_recording", timeout_s=10.0)
             return final

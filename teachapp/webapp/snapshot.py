@@ -46,8 +46,9 @@ class History:
 class ViewSink:
     """Latest tick plus a ring buffer of ``window_s`` seconds sampled every ``decimation`` ticks.
 
-    Also counts the ticks (``n_ticks``) and stamps each waypoint with ``time.perf_counter()``
-    when it arrives (``waypoint_times``: for the key → waypoint latency benchmark).
+    Also counts the ticks it receives (``n_ticks``) and stamps each waypoint with
+    ``time.time()`` when it arrives, the wall clock a browser on the same machine also reads
+    (``waypoint_times``: for the key → waypoint latency benchmark).
     """
 
     def __init__(self, *, rate_hz: float = 500.0, window_s: float = 10.0, decimation: int = 10):
@@ -85,7 +86,7 @@ class ViewSink:
         self.events.append(event)
 
     def log_waypoint(self, waypoint: WaypointRecord) -> None:
-        self.waypoint_times.append(time.perf_counter())
+        self.waypoint_times.append(time.time())
         self.waypoints.append(waypoint)
 
     # --- view thread ----------------------------------------------------------------------
