@@ -170,3 +170,22 @@ def test_reset_stats_restarts_the_count_and_the_thread_is_exposed() -> None:
     finally:
         runner.stop()
     assert runner.thread is None
+
+
+def test_a_tick_held_up_20_ms_counts_as_over_5_ms_late() -> None:
+    """A request that keeps the control thread busy for 20 ms makes the next tick start at least
+    15 ms after its deadline: the statistics count it among the ticks over 5 ms late, and as a
+    missed deadline, and the maximum lateness is at least that."""
+    runner = RealtimeRunner(make_loop(), rate_hz=500.0)
+    runner.start()
+    try:
+        assert wait_for(lambda: runner.stats().ticks >= 20)
+        runner.reset_stats()
+        runner.submit(lambda loop: time.sleep(0.020)).result(timeout=2.0)
+        assert wait_for(lambda: runner.stats().ticks >= 5)
+        st = runner.stats()
+        assert st.late_over_5ms >= 1
+        assert st.missed_deadlines >= 1
+        assert st.lateness_max_s >= 0.015
+    finally:
+        runner.stop()

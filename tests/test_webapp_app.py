@@ -266,7 +266,8 @@ def test_download_buttons_send_files(ts: TeachServer, holder: FakeClient) -> Non
 
 def test_websocket_disconnect_of_holder_releases_hand(ts: TeachServer) -> None:
     """A real viser websocket client (no browser) connects, takes control, holds the hand and
-    drops the connection: the server's disconnect path releases the hand and halts the robot."""
+    drops the connection while a recording runs: the server's disconnect path releases the hand
+    and halts the robot, and the recording keeps an ``operator_lost`` event saying so."""
     import msgspec
     import viser
     import viser._messages
@@ -295,6 +296,7 @@ def test_websocket_disconnect_of_holder_releases_hand(ts: TeachServer) -> None:
     (cid,) = set(ts.server.get_clients()) - before
     assert ts.app.take_control(cid, TOKEN)
     ts.session.reset_protective_stop()
+    ts.session.start_recording("dropped")
     tick = ts.session.view.latest
     assert tick is not None
     ts.app.drag_hand(cid, np.array(tick.tcp_position_world_m) + DX, None, "start")
@@ -305,8 +307,12 @@ def test_websocket_disconnect_of_holder_releases_hand(ts: TeachServer) -> None:
         assert time.monotonic() < t_end, "disconnect did not release the hand"
         time.sleep(0.01)
     wait_ticks(ts, 5)
-    tick = ts.session.view.latest
+    tick = ts.session.last_tick()
     assert tick is not None and np.allclose(tick.qd_rad_s, 0.0)
+    path = ts.session.stop_recording()
+    assert path is not None
+    lost = [e for e in load_recording(path).events if e.kind == "operator_lost"]
+    assert len(lost) == 1 and "page closed" in lost[0].text
 
 
 def test_replay_button_serves_a_replay_page(ts: TeachServer, holder: FakeClient) -> None:

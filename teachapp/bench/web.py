@@ -21,7 +21,9 @@ updates at 30 Hz). Printed:
   command callback → stored);
 - CPU per core over the measurement (psutil), and this process's and Chromium's share;
 - the control-loop timing again with the browser as a separate process (plain headless
-  Chromium, no playwright in this process: the set-up of a real user), recording on.
+  Chromium, no playwright in this process: the set-up of a real user), recording on;
+- a silently lost operator connection → hand released, over 20 simulated network losses, with
+  the healthy ping round trip as its baseline (:mod:`teachapp.bench.silent_loss`).
 
 The control thread runs real-time (SCHED_FIFO) when the OS allows it
 (:mod:`teachapp.runtime.priority`), in the baseline too.
@@ -67,7 +69,7 @@ def _jitter_line(name: str, st: Any) -> str:
         f"{name:<28} period median {st.period_median_s * 1e3:6.3f} ms  p99 "
         f"{st.period_p99_s * 1e3:6.3f} ms | lateness median {st.lateness_median_s * 1e6:5.0f} µs"
         f"  p99 {st.lateness_p99_s * 1e6:6.0f} µs  max {st.lateness_max_s * 1e6:7.0f} µs | "
-        f"missed {st.missed_deadlines} of {st.ticks}"
+        f"missed {st.missed_deadlines}, > 5 ms late {st.late_over_5ms} of {st.ticks}"
     )
 
 
@@ -308,6 +310,11 @@ def run(quick: bool) -> None:
         flush=True,
     )
     ext, ext_rate = _external_browser_jitter(duration_s, executable)
+    from teachapp.bench.silent_loss import measure_silent_loss, print_silent_loss
+
+    n_freezes = 5 if quick else 20
+    print(f"silent network loss of the operator, {n_freezes} times …", flush=True)
+    silent = measure_silent_loss(n_freezes, verbose=False)
     print(f"{'control thread':<28} {priority}")
     print(_jitter_line("baseline (loop alone)", base))
     print(_jitter_line("with browser + recording", st))
@@ -350,6 +357,7 @@ def run(quick: bool) -> None:
             )
     else:
         print("key W → waypoint stored: no press reached the server")
+    print_silent_loss(silent)
     print(
         f"{'CPU per core':<28} "
         + "  ".join(f"{c:.0f}%" for c in cores)

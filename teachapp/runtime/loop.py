@@ -23,7 +23,8 @@ One tick::
 
 Events (``EventRecord.kind``): ``mode`` (zone changes), ``guard`` (a guard engages/releases),
 ``protective_stop`` (raised / reset), ``singular`` (J not invertible), ``halt``, ``params``,
-``waypoint``, ``waypoint_removed``; plus the supervisor's own events (``fault``, ``bias``, …),
+``waypoint``, ``waypoint_removed``, ``operator_lost`` (the control process's watchdog,
+:mod:`teachapp.runtime.process`); plus the supervisor's own events (``fault``, ``bias``, …),
 passed through. ``TickRecord.fault`` carries the supervisor's verdict.
 
 With ``supervisor=None`` the input is not filtered. When the supervisor rejects an input

@@ -40,6 +40,7 @@ from __future__ import annotations
 
 import collections
 import contextlib
+import gc
 import itertools
 import multiprocessing
 import signal
@@ -439,9 +440,7 @@ class _Host:
         from teachapp.runtime.priority import CONTROL_PRIORITY, set_fifo_priority
 
         self.loop.start()
-        self._feeding.set()
-        self._feeder.start()
-        self.runner.start()
+        self.runner.start()  # what it forwards waits in the queue until serve() (after "ready")
         if not self.spec.realtime:
             return "normal priority (real-time scheduling not asked for)"
         thread = self.runner.thread
@@ -458,7 +457,8 @@ class _Host:
         with contextlib.suppress(Exception):
             self.loop.close()
         self._feeding.clear()
-        self._feeder.join(2.0)
+        if self._feeder.is_alive():
+            self._feeder.join(2.0)
         return path
 
     # --- commands (``ControlProcess.call(name, ...)`` runs ``cmd_<name>``) ----------------------
@@ -496,6 +496,19 @@ class _Host:
             ev: EventRecord = sup.zero_bias(raw, tick.t_ns if tick is not None else None)
             loop.emit_event(ev)
             return ev
+
+        event: EventRecord = self.on_control(run)
+        return event
+
+    def cmd_log_event(self, kind: str, text: str, level: int) -> EventRecord:
+        """An event from the web server (e.g. the operator's browser was lost), stamped with the
+        control clock, to every sink (a recording keeps it)."""
+
+        def run(loop: Any) -> EventRecord:
+            t_ns = loop.last_tick.t_ns if loop.last_tick is not None else 0
+            event = EventRecord(t_ns=t_ns, level=EventLevel(level), kind=kind, text=text)
+            loop.emit_event(event)
+            return event
 
         event: EventRecord = self.on_control(run)
         return event
@@ -565,6 +578,8 @@ class _Host:
     def serve(self) -> Path | None:
         """Answer the server until it says shutdown or goes away; returns the last recording."""
         conn = self.conn
+        self._feeding.set()
+        self._feeder.start()
         reported_error = False
         lost = False
         while True:
@@ -648,6 +663,11 @@ def control_process_main(spec: ControlSpec, conn: Connection) -> None:
         set_fifo_priority(0, HELPER_PRIORITY)  # this thread; threads started later inherit it
     try:
         host = _Host(spec, conn)
+        # Everything built so far (models, modules, the simulator) lives as long as the process:
+        # out of the collector's sight, a full collection walks only what came after. Unfrozen,
+        # one takes ≈ 10 ms here, with the interpreter lock held, i.e. a late tick.
+        gc.collect()
+        gc.freeze()
         priority = host.start()
     except Exception as exc:
         with contextlib.suppress(OSError, ValueError):

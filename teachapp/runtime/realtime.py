@@ -54,6 +54,8 @@ from teachapp.runtime.loop import ControlLoop
 
 T = TypeVar("T")
 
+LATE_BOUND_S = 0.005  # [s] a tick this late counts in JitterStats.late_over_5ms
+
 
 @dataclass(frozen=True)
 class JitterStats:
@@ -74,6 +76,8 @@ class JitterStats:
     """Largest delay of a tick's start after its deadline [s]."""
     missed_deadlines: int
     """Ticks that started more than one period late (then re-synchronised)."""
+    late_over_5ms: int
+    """Ticks of the window that started more than 5 ms late (the browser app's jitter bound)."""
     tick_median_s: float
     """Median duration of one tick (read, step, command, sinks) [s]."""
     tick_p99_s: float
@@ -84,7 +88,8 @@ class JitterStats:
             f"{self.ticks} ticks at {self.rate_hz:g} Hz: period median "
             f"{self.period_median_s * 1e3:.3f} ms, p99 {self.period_p99_s * 1e3:.3f} ms; "
             f"lateness p99 {self.lateness_p99_s * 1e6:.0f} µs, max "
-            f"{self.lateness_max_s * 1e6:.0f} µs; missed {self.missed_deadlines}; tick median "
+            f"{self.lateness_max_s * 1e6:.0f} µs; missed {self.missed_deadlines}, "
+            f"{self.late_over_5ms} over 5 ms late; tick median "
             f"{self.tick_median_s * 1e6:.0f} µs, p99 {self.tick_p99_s * 1e6:.0f} µs"
         )
 
@@ -228,6 +233,7 @@ class RealtimeRunner:
             lateness_p99_s=pct(lateness, 99),
             lateness_max_s=late_max * 1e-9,
             missed_deadlines=missed,
+            late_over_5ms=int(np.count_nonzero(lateness > LATE_BOUND_S)),
             tick_median_s=pct(durations, 50),
             tick_p99_s=pct(durations, 99),
         )

@@ -11,7 +11,9 @@ Threads::
 Viser is a view: it never sees every tick and never logs data; a slow or closed browser only
 makes viser drop intermediate states. One client holds control (it entered the token printed
 in the terminal); it alone moves the hand, marks waypoints, records, changes parameters. Every
-client may press STOP. When the holder disconnects, the hand is released and the robot halted.
+client may press STOP. When the holder disconnects, the hand is released and the robot halted;
+so too when its connection goes silent (:mod:`teachapp.webapp.liveness`: a ping every 25 ms,
+the pong due within 60 ms) — then the holder must take control again.
 """
 
 from __future__ import annotations
@@ -36,6 +38,7 @@ from teachapp.webapp.gui import (
     StatusPanel,
     legend_markdown,
 )
+from teachapp.webapp.liveness import PING_PERIOD_S, PONG_DEADLINE_S, LivenessWatchdog
 from teachapp.webapp.recordings_panel import RecordingsPanel
 from teachapp.webapp.robot_model import view_urdf
 from teachapp.webapp.scene import RobotScene, xyzw_to_wxyz
@@ -93,6 +96,8 @@ class TeachApp:
         token: TokenLike | None,
         view_rate_hz: float = VIEW_RATE_HZ,
         replay_host: str = "127.0.0.1",
+        liveness_period_s: float = PING_PERIOD_S,
+        liveness_deadline_s: float = PONG_DEADLINE_S,
     ) -> None:
         self.server = server
         self.session = session
@@ -107,6 +112,14 @@ class TeachApp:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self._replay_host = replay_host
+        self._lost_why: dict[int, str] = {}
+        self.liveness = LivenessWatchdog(
+            server,
+            holder=lambda: self.gate.holder,
+            on_lost=self.operator_lost,
+            period_s=liveness_period_s,
+            deadline_s=liveness_deadline_s,
+        )
         params = session.params
         server.gui.configure_theme(control_width="large", dark_mode=False)
         set_initial_camera(server)
@@ -203,11 +216,35 @@ class TeachApp:
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         self._panels.pop(client.client_id, None)
-        if self.gate.release(client.client_id):
-            # The operator is gone: let go and stop now (the next tick commands zero).
-            self._dragging = False
-            self.session.stop()
-            self._refresh_roles()
+        self._lost_why.pop(client.client_id, None)
+        self.operator_lost(client.client_id, "")
+
+    def operator_lost(self, client_id: int, why: str) -> bool:
+        """The holder is gone: its page closed (``why=""``) or its connection went silent
+        (``why`` says how; called by the liveness watchdog on viser's event loop). Release the
+        gate, let go and halt now (the next tick commands zero); the others are told. True if
+        ``client_id`` held control."""
+        if not self.gate.release(client_id):
+            return False
+        self._dragging = False
+        self.session.stop()
+        what = f"operator's browser lost: {why}" if why else "operator's page closed"
+        try:  # into the recording, if one runs: why the demonstration stopped here
+            self.session.log_event("operator_lost", f"{what}; hand released, robot halted")
+        except Exception:  # the control process is gone: nothing moves anyway
+            pass
+        if why:
+            self._lost_why[client_id] = why
+            print(
+                f"teachapp: operator's browser ({client_id}) lost: {why}; "
+                "hand released, robot halted",
+                flush=True,
+            )
+            body = f"{why}. Hand released, robot halted; take control again to continue."
+            for client in list(self.server.get_clients().values()):
+                notify(client, "Operator connection lost", body, "red", 10.0)
+        self._refresh_roles()
+        return True
 
     def _role_text(self, client_id: int) -> str:
         holder = self.gate.holder
@@ -215,7 +252,9 @@ class TeachApp:
             return "**You hold control**: drag the gizmo at the tool, use the keys."
         how = "Enter the token shown in the terminal and " if self.needs_token else ""
         other = "Another browser holds control. " if holder is not None else ""
-        return f"**Watching.** {other}{how}press *Take control* to guide the robot."
+        why = self._lost_why.get(client_id)
+        lost = f"Control was released: {why}. " if why else ""
+        return f"**Watching.** {lost}{other}{how}press *Take control* to guide the robot."
 
     def _refresh_roles(self) -> None:
         for cid, panel in list(self._panels.items()):
@@ -234,6 +273,7 @@ class TeachApp:
         if previous is not None and previous != client_id:
             self._dragging = False
             self.session.release_hand()
+        self._lost_why.pop(client_id, None)
         self._refresh_roles()
         notify(client, "You hold control", "Drag the gizmo; W, R, U, Space, P.", "green")
         return True
@@ -413,7 +453,8 @@ class TeachApp:
 
     # --- the view thread ------------------------------------------------------------------
     def start(self) -> None:
-        """Start the view thread."""
+        """Start the view thread and the liveness watchdog."""
+        self.liveness.start()
         if self._thread is not None:
             return
         self._stop.clear()
@@ -422,6 +463,7 @@ class TeachApp:
         self._thread.start()
 
     def stop(self) -> None:
+        self.liveness.stop()
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout=2.0)

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from teachapp.control.params import ControllerParams, GuardProfileName, load_params
 from teachapp.errors import RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.recording.records import EventRecord, WaypointRecord
+from teachapp.recording.records import EventLevel, EventRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend
 from teachapp.robot.operator import SpringHand
 from teachapp.runtime.process import ControlProcess, ControlSpec, TickStatus
@@ -240,6 +240,13 @@ class TeachSession:
     def set_params(self, params: ControllerParams) -> None:
         """Apply validated parameters from the next tick on."""
         self._params = self.process.call("set_params", params)
+
+    # --- events ---------------------------------------------------------------------------
+    def log_event(self, kind: str, text: str, level: EventLevel = EventLevel.WARN) -> EventRecord:
+        """Record an event of the web side (``operator_lost``, …) with the control clock's time
+        stamp: it reaches every sink of the loop, so a running recording keeps it."""
+        event: EventRecord = self.process.call("log_event", kind, text, int(level))
+        return event
 
     # --- force-torque sensor ---------------------------------------------------------------
     def zero_ft_bias(self) -> EventRecord:
