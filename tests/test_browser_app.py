@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 import pytest
+from webapp_helpers import tick_after
 
 from teachapp.recording.reader import load_recording
 from teachapp.safety.access import AccessToken
@@ -189,7 +190,6 @@ def test_closing_the_page_releases_the_hand(live: tuple[TeachServer, Any]) -> No
     page.close()
     wait_until(lambda: not ts.session.hand.holding, timeout_s=5.0, what="release on disconnect")
     assert ts.app.gate.holder is None
-    n = ts.session.n_ticks
-    wait_until(lambda: ts.session.n_ticks > n + 5, what="ticks")
-    tick = ts.session.view.latest
-    assert tick is not None and np.allclose(tick.qd_rad_s, 0.0)
+    wait_until(lambda: ts.session.halted, what="the robot halted")
+    tick = tick_after(ts)  # computed after the halt, in the control process
+    assert np.allclose(tick.qd_rad_s, 0.0)

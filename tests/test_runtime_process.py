@@ -216,3 +216,30 @@ def test_backend_failure_is_reported_at_start(tmp_path: Path) -> None:
     with pytest.raises(RobotError, match="no robot answers"):
         session.start()
     assert not session.process.alive
+
+
+def test_serve_exits_with_a_clear_line_when_control_dies(tmp_path: Path) -> None:
+    """`teachapp serve` whose control process is killed does not go on serving a frozen robot:
+    it exits with code 2 and one line that says control stopped, and no traceback."""
+    import psutil
+
+    cmd = [sys.executable, "-m", "teachapp", "serve", "--port", "0", "--recordings", str(tmp_path)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            if "Ctrl-C" in line:
+                break
+        me = psutil.Process(proc.pid)
+        # The control process is forked by multiprocessing's fork server, a child of serve.
+        control = [c for c in me.children(recursive=True) if c.ppid() != proc.pid]
+        assert len(control) == 1, control
+        control[0].kill()
+        _, err = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 2
+    lines = [ln for ln in err.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and "control stopped" in lines[0], err
+    assert "Traceback" not in err

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 import pytest
-from webapp_helpers import FakeClient, wait_ticks
+from webapp_helpers import FakeClient, tick_after, wait_ticks
 
 from teachapp.control.params import ControllerParams
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription, T_world_base
@@ -176,9 +176,7 @@ def test_drag_moves_robot_and_release_stops_it(ts: TeachServer, holder: FakeClie
     assert float(moved @ offset) > 0.0
     assert np.linalg.norm(moved - offset) < np.linalg.norm(offset)
     assert ts.app.drag_hand(HOLDER, p0 + offset, wxyz, "end")
-    wait_ticks(ts, 5)
-    tick = ts.session.view.latest
-    assert tick is not None
+    tick = tick_after(ts)
     assert np.allclose(tick.wrench_ext_base, 0.0)
     assert np.allclose(tick.qd_rad_s, 0.0, atol=1e-9)
 
@@ -196,7 +194,7 @@ def test_stop_releases_and_halts_grab_resumes(ts: TeachServer, holder: FakeClien
     assert ts.session.halted
     ts.session.set_hand_target(p0 + DX, None)  # a target without a grab …
     wait_ticks(ts, 20)
-    tick = ts.session.view.latest
+    tick = tick_after(ts)
     assert tick is not None and np.allclose(tick.qd_rad_s, 0.0)  # … moves nothing
     ts.app.drag_hand(HOLDER, p0 + DX, None, "start")
     wait_ticks(ts, 20)
@@ -212,8 +210,7 @@ def test_holder_disconnect_releases_hand_and_halts(ts: TeachServer, holder: Fake
     ts.app.drag_hand(HOLDER, np.array(tick.tcp_position_world_m) + DX, None, "start")
     wait_ticks(ts, 20)
     ts.app._on_disconnect(holder)  # type: ignore[arg-type]
-    wait_ticks(ts, 5)
-    tick = ts.session.view.latest
+    tick = tick_after(ts)
     assert tick is not None
     assert not ts.session.hand.holding
     assert ts.session.halted
@@ -306,9 +303,11 @@ def test_websocket_disconnect_of_holder_releases_hand(ts: TeachServer) -> None:
     while ts.session.hand.holding or ts.app.gate.holder is not None:
         assert time.monotonic() < t_end, "disconnect did not release the hand"
         time.sleep(0.01)
-    wait_ticks(ts, 5)
-    tick = ts.session.last_tick()
-    assert tick is not None and np.allclose(tick.qd_rad_s, 0.0)
+    while not ts.session.halted:
+        assert time.monotonic() < t_end, "disconnect did not halt the robot"
+        time.sleep(0.01)
+    tick = tick_after(ts)
+    assert np.allclose(tick.qd_rad_s, 0.0)
     path = ts.session.stop_recording()
     assert path is not None
     lost = [e for e in load_recording(path).events if e.kind == "operator_lost"]

@@ -117,8 +117,10 @@ def test_fast_urdf_poser_matches_yourdfpy(server: viser.ViserServer, q: list[flo
     poser.update(np.array(q))
     ref.update_cfg(np.array(q))
     for a, b in zip(fast._joint_frames, ref._joint_frames, strict=True):
+        # Two computation paths (ours, yourdfpy's): quaternions agree to rounding, which
+        # reaches ~1.4e-9 for some angles; q and −q are the same rotation.
         same = min(np.abs(a.wxyz - b.wxyz).max(), np.abs(a.wxyz + b.wxyz).max())
-        assert same < 1e-9
+        assert same < 1e-8
         np.testing.assert_allclose(a.position, b.position, atol=1e-9)
 
 

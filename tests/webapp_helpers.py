@@ -33,3 +33,22 @@ def wait_ticks(ts: TeachServer, n: int = 50, timeout_s: float = 5.0) -> None:
         if time.monotonic() > t_end:
             raise AssertionError("the control loop is not ticking")
         time.sleep(0.005)
+
+
+def tick_after(ts: TeachServer, n: int = 3, timeout_s: float = 5.0) -> Any:
+    """A tick computed at least ``n`` control periods after every request sent so far was
+    applied in the control process (the simulated sensor reads the previous period's force, so
+    a release shows one tick later).
+
+    Requests (a hand release, a halt) travel on one ordered pipe to one command thread: once a
+    call returns, the earlier ones are applied, so the ticks after that call's answer saw them."""
+    first = ts.session.last_tick()
+    t_after_ns = (0 if first is None else first.t_ns) + round(n * 1e9 / ts.session.rate_hz)
+    t_end = time.monotonic() + timeout_s
+    while True:
+        tick = ts.session.last_tick()
+        if tick is not None and tick.t_ns >= t_after_ns:
+            return tick
+        if time.monotonic() > t_end:
+            raise AssertionError("the control loop is not ticking")
+        time.sleep(0.002)

@@ -465,6 +465,10 @@ class _Host:
     def cmd_halt(self) -> None:
         self.on_control(lambda loop: loop.halt())
 
+    def cmd_halted(self) -> bool:
+        halted: bool = self.on_control(lambda loop: loop.halted)
+        return halted
+
     def cmd_grab(self) -> None:
         """The operator takes the hand: undo an operator stop."""
         self.on_control(lambda loop: loop.resume() if loop.halted else None)

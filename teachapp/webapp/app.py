@@ -228,11 +228,6 @@ class TeachApp:
             return False
         self._dragging = False
         self.session.stop()
-        what = f"operator's browser lost: {why}" if why else "operator's page closed"
-        try:  # into the recording, if one runs: why the demonstration stopped here
-            self.session.log_event("operator_lost", f"{what}; hand released, robot halted")
-        except Exception:  # the control process is gone: nothing moves anyway
-            pass
         if why:
             self._lost_why[client_id] = why
             print(
@@ -244,6 +239,11 @@ class TeachApp:
             for client in list(self.server.get_clients().values()):
                 notify(client, "Operator connection lost", body, "red", 10.0)
         self._refresh_roles()
+        what = f"operator's browser lost: {why}" if why else "operator's page closed"
+        try:  # into the recording, if one runs: why the demonstration stopped here
+            self.session.log_event("operator_lost", f"{what}; hand released, robot halted")
+        except Exception:  # the control process is gone: nothing moves anyway
+            pass
         return True
 
     def _role_text(self, client_id: int) -> str:
@@ -474,7 +474,12 @@ class TeachApp:
         next_t = time.perf_counter()
         last_tick: Any = None
         frame = 0
+        told_error = False
         while not self._stop.is_set():
+            if not told_error and self.session.error is not None:
+                told_error = True  # every page says so: what it shows is frozen from here on
+                for client in list(self.server.get_clients().values()):
+                    notify(client, "Control stopped", str(self.session.error), "red", None)
             tick = self.session.view.latest
             if tick is not None and tick is not last_tick:
                 try:

@@ -26,7 +26,7 @@ from pathlib import Path
 import viser
 
 from teachapp.control.params import ControllerParams
-from teachapp.errors import InvalidInputError, SafetyFault
+from teachapp.errors import InvalidInputError, RobotError, SafetyFault
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventRecord
 from teachapp.robot.backend import RobotBackend
@@ -231,7 +231,11 @@ def serve(
     stop = threading.Event()
     try:
         while not stop.wait(0.5):
-            pass
+            if ts.session.error is not None:  # the robot is not under control any more
+                raise RobotError(
+                    f"control stopped: {ts.session.error}; an unfinished recording stays as "
+                    "NAME.mcap.part (teachapp recover FILE)"
+                )
     except KeyboardInterrupt:
         pass
     finally:

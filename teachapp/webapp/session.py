@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from teachapp.control.params import ControllerParams, GuardProfileName, load_params
-from teachapp.errors import RecordingError
+from teachapp.errors import RecordingError, TeachappError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventLevel, EventRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend
@@ -181,7 +181,11 @@ class TeachSession:
     def close(self) -> Path | None:
         """Finish a recording, release the hand, stop control; idempotent. Returns the finished
         recording's path, if one was running."""
-        path = self.stop_recording() if self.process.alive else None
+        path: Path | None = None
+        try:
+            path = self.stop_recording() if self.process.alive else None
+        except TeachappError:  # no answer: the shutdown below still finishes the file
+            pass
         self.hand.release()
         if self._started:
             last = self.process.close()
@@ -223,9 +227,9 @@ class TeachSession:
 
     @property
     def halted(self) -> bool:
-        """The operator stop is on (as of the latest tick that reached the view)."""
-        status = self.process.status
-        return bool(status is not None and status.halted)
+        """The operator stop is on (asked of the control loop now)."""
+        halted: bool = self.process.call("halted")
+        return halted
 
     def reset_protective_stop(self) -> None:
         """Clear a protective stop and an operator stop."""
