@@ -12,8 +12,8 @@ Data flow::
 simulator feels, the loop, its runner and the recorder all live there
 (:class:`teachapp.runtime.process.ControlProcess`), so no thread of the web server (viser, the
 view, the plot) can delay a tick. Its methods are called from UI threads; the hand is fire and
-forget, the rest waits (at most :data:`CALL_TIMEOUT_S`) for the control thread's answer, which
-comes between two ticks. Nothing here waits for the page.
+forget, the rest waits (at most :data:`~teachapp.runtime.process.CALL_TIMEOUT_S`) for the
+control thread's answer, which comes between two ticks. Nothing here waits for the page.
 """
 
 from __future__ import annotations
@@ -42,7 +42,6 @@ from teachapp.webapp.snapshot import ViewSink
 Array = NDArray[np.float64]
 
 DEFAULT_RATE_HZ = 500.0  # [Hz]
-CALL_TIMEOUT_S = 2.0  # [s] longest wait for the control process to answer
 
 
 SERVE_GUARD_PROFILE: GuardProfileName = "barrier"
