@@ -267,24 +267,15 @@ def test_websocket_disconnect_of_holder_releases_hand(ts: TeachServer) -> None:
     and halts the robot, and the recording keeps an ``operator_lost`` event saying so."""
     import msgspec
     import viser
-    import viser._messages
     from websockets.sync.client import connect
+
+    from teachapp.bench.silent_loss import camera_message
 
     before = set(ts.server.get_clients())
     url = f"ws://127.0.0.1:{ts.server.get_port()}"
     ws = connect(url, subprotocols=[f"viser-v{viser.__version__}"], max_size=None)  # type: ignore[list-item]
     # viser registers a client at its first camera message, as a browser sends it.
-    camera = viser._messages.ViewerCameraMessage(
-        wxyz=(1.0, 0.0, 0.0, 0.0),
-        position=(3.0, 0.0, 1.0),
-        fov=1.0,
-        near=0.01,
-        far=100.0,
-        image_height=480,
-        image_width=640,
-        look_at=(0.0, 0.0, 0.0),
-        up_direction=(0.0, 0.0, 1.0),
-    )
+    camera = camera_message()
     ws.send(msgspec.msgpack.encode(camera.as_serializable_dict()))
     t_end = time.monotonic() + 5.0
     while not set(ts.server.get_clients()) - before:

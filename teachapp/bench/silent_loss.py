@@ -151,21 +151,7 @@ class ViserPeer:
     def send_camera(self) -> None:
         """The camera report with which viser counts a client as connected (it then appears in
         ``get_clients()`` and the connect callbacks run)."""
-        from viser import _messages
-
-        self.send(
-            _messages.ViewerCameraMessage(
-                wxyz=(1.0, 0.0, 0.0, 0.0),
-                position=(2.0, -2.0, 2.0),
-                fov=1.0,
-                near=0.01,
-                far=100.0,
-                image_height=480,
-                image_width=640,
-                look_at=(0.0, 0.0, 0.5),
-                up_direction=(0.0, 0.0, 1.0),
-            )
-        )
+        self.send(camera_message())
 
     async def _drain(self) -> None:
         try:
@@ -183,6 +169,23 @@ class ViserPeer:
         except Exception:
             pass
         self.connection = None
+
+
+def camera_message() -> Any:
+    """A browser's first camera report: viser registers a client when it arrives."""
+    from viser import _messages
+
+    return _messages.ViewerCameraMessage(
+        wxyz=(1.0, 0.0, 0.0, 0.0),
+        position=(2.0, -2.0, 2.0),
+        fov=1.0,
+        near=0.01,
+        far=100.0,
+        image_height=480,
+        image_width=640,
+        look_at=(0.0, 0.0, 0.5),
+        up_direction=(0.0, 0.0, 1.0),
+    )
 
 
 def decode_viser_batch(raw: bytes) -> list[dict[str, Any]]:

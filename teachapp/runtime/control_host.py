@@ -53,7 +53,7 @@ class _Forwarder:
         if self.n_ticks % self._every:
             return
         host = self._host
-        status = TickStatus(self.n_ticks, host.loop.halted, host.hand.holding, self.dropped)
+        status = TickStatus(self.n_ticks, host.loop.halted, self.dropped)
         self._put(("tick", tick, status))
 
     def log_event(self, event: EventRecord) -> None:

@@ -100,8 +100,6 @@ class TickStatus:
     """Control ticks run so far."""
     halted: bool
     """The operator stop is on."""
-    holding: bool
-    """The simulated hand holds a target."""
     dropped: int
     """Records the feeder dropped so far (a server that did not keep up)."""
 
