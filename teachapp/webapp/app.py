@@ -54,12 +54,13 @@ CAMERA_RESTORE_RETRIES = 8  # waits of CAMERA_RESTORE_S for the browser to repor
 
 @dataclass
 class ClientPanel:
-    """The per-browser control panel: role, token input, take/release buttons."""
+    """The per-browser panels: role, token input, take/release buttons; the page's shadows."""
 
     role: viser.GuiMarkdownHandle
     token: viser.GuiInputHandle[str] | None
     take: viser.GuiButtonHandle
     release: viser.GuiButtonHandle
+    shadows: viser.GuiCheckboxHandle
 
 
 @dataclass
@@ -205,7 +206,14 @@ class TeachApp:
             )
             take = client.gui.add_button("Take control", icon=viser.Icon.LOCK_OPEN)
             release = client.gui.add_button("Release control", icon=viser.Icon.LOCK)
-        panel = ClientPanel(role, token, take, release)
+        with client.gui.add_folder("View", order=7, expand_by_default=False):
+            shadows = client.gui.add_checkbox(
+                "Shadows",
+                False,
+                hint="This page only: the robot casts shadows. Without a GPU the browser then "
+                "draws about half as many frames and answers keys later.",
+            )
+        panel = ClientPanel(role, token, take, release, shadows)
         self._panels[client.client_id] = panel
 
         def on_take(_event: Any) -> None:
@@ -213,6 +221,11 @@ class TeachApp:
 
         take.on_click(on_take)
         release.on_click(lambda e: self.release_control(client.client_id))
+
+        def on_shadows(_event: Any) -> None:
+            client.scene.configure_default_lights(enabled=True, cast_shadow=shadows.value)
+
+        shadows.on_update(on_shadows)
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         self._panels.pop(client.client_id, None)

@@ -221,13 +221,18 @@ class RobotScene:
         *,
         r_inner_m: float,
         r_outer_m: float,
+        shadows: bool = False,
     ) -> None:
+        """``shadows``: the default lights cast shadows on every page. Off by default: a browser
+        without a GPU then draws a frame about twice as fast (``docs/benchmarks.md``, *Browser
+        app*); a page can turn them on for itself (:class:`~teachapp.webapp.app.TeachApp`)."""
         from viser.extras import ViserUrdf
 
         self.server = server
         self.desc = desc
         scene = server.scene
         scene.set_up_direction("+z")
+        scene.configure_default_lights(enabled=True, cast_shadow=shadows)
         scene.add_grid("/floor", width=20.0, height=20.0, cell_size=0.25, section_size=1.0)
         self.base = scene.add_frame("/base", show_axes=False)
         self.urdf = ViserUrdf(server, urdf, root_node_name="/base/robot")
