@@ -13,6 +13,9 @@ updates at 30 Hz). Printed:
 - control-loop period and lateness (median, p99, max) and missed deadlines (> one period late),
   with the same figures for a baseline measured first in the same run: the control process alone
   (no viser, no browser, no recording);
+- under each of those rows, the platform floor over the same seconds
+  (:mod:`teachapp.bench.platform_probe`): how late this machine wakes a bare real-time thread
+  that does nothing else, so that a late tick can be told from a late machine;
 - the view update rate (frames drawn by the view thread per second);
 - key press → waypoint stored, three ways: from the key event's own time stamp in the page
   (``KeyboardEvent.timeStamp``: when the browser received the key, before it waited for the busy
@@ -44,6 +47,7 @@ from typing import Any
 
 import numpy as np
 
+from teachapp.bench.platform_probe import PlatformProbe, ProbeStats
 from teachapp.webapp.headless import CHROMIUM_FLAGS, find_chromium
 
 TOKEN = "bench-token"
@@ -73,8 +77,9 @@ def _jitter_line(name: str, st: Any) -> str:
     )
 
 
-def _baseline(duration_s: float) -> Any:
-    """The control process alone at 500 Hz: no viser, no browser, no recording."""
+def _baseline(duration_s: float) -> tuple[Any, ProbeStats | None]:
+    """The control process alone at 500 Hz: no viser, no browser, no recording; and the platform
+    probe at the same time."""
     from teachapp.kinematics.mobile_manipulator import RobotDescription
     from teachapp.webapp.session import TeachSession, serve_default_params
 
@@ -83,9 +88,11 @@ def _baseline(duration_s: float) -> Any:
         session.start()
         try:
             time.sleep(0.5)
+            probe = PlatformProbe(duration_s).start()
             session.reset_stats()
             time.sleep(duration_s)
-            return session.stats()
+            stats = session.stats()
+            return stats, probe.result()
         finally:
             session.close()
 
@@ -135,12 +142,15 @@ class _Operator(threading.Thread):
         self.app.drag_hand(self.cid, self.centre, self.wxyz, "end")
 
 
-def _external_browser_jitter(duration_s: float, executable: str) -> tuple[Any, float]:
+def _external_browser_jitter(
+    duration_s: float, executable: str
+) -> tuple[Any, float, ProbeStats | None]:
     """Control-loop timing with the browser as a separate process, as in real use.
 
     Plain headless Chromium (no playwright: nothing of the browser runs in this process) shows
     the page; the hand moves along the same circle through the session's spring hand; recording
-    is on. Returns (jitter stats, view frames per second)."""
+    is on. Returns (jitter stats, view frames per second, the platform probe's figures over the
+    same time)."""
     import subprocess
 
     from teachapp.webapp.serve import start_teach_server
@@ -178,10 +188,12 @@ def _external_browser_jitter(duration_s: float, executable: str) -> tuple[Any, f
             operator = threading.Thread(target=operate, name="bench-operator", daemon=True)
             operator.start()
             time.sleep(2.0)  # warm-up: first scene sent, page rendering
+            probe = PlatformProbe(duration_s).start()
             ts.session.reset_stats()
             frames0, t0 = ts.app.stats.frames, time.perf_counter()
             time.sleep(duration_s)
             stats = ts.session.stats()
+            floor = probe.result()
             rate = (ts.app.stats.frames - frames0) / (time.perf_counter() - t0)
             stop.set()
             operator.join()
@@ -191,7 +203,7 @@ def _external_browser_jitter(duration_s: float, executable: str) -> tuple[Any, f
             browser.terminate()
             browser.wait(10)
             ts.close()
-    return stats, rate
+    return stats, rate, floor
 
 
 def run(quick: bool) -> None:
@@ -215,7 +227,7 @@ def run(quick: bool) -> None:
         return
 
     print(f"baseline: control loop alone for {min(duration_s, 10.0):.0f} s …", flush=True)
-    base = _baseline(min(duration_s, 10.0))
+    base, base_floor = _baseline(min(duration_s, 10.0))
 
     with tempfile.TemporaryDirectory() as tmp:
         ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=AccessToken(TOKEN))
@@ -246,6 +258,7 @@ def run(quick: bool) -> None:
             for p in [proc, *chrome]:
                 p.cpu_percent(None)
             psutil.cpu_percent(percpu=True)
+            probe = PlatformProbe(duration_s).start()
             ts.session.reset_stats()
             frames0, t0 = ts.app.stats.frames, time.perf_counter()
             latencies: list[float] = []
@@ -286,6 +299,7 @@ def run(quick: bool) -> None:
             elapsed = time.perf_counter() - t0
             load = os.getloadavg()
             st = ts.session.stats()
+            floor = probe.result()
             frames = ts.app.stats.frames - frames0
             cores = psutil.cpu_percent(percpu=True)
             cpu_self = proc.cpu_percent(None)
@@ -309,16 +323,25 @@ def run(quick: bool) -> None:
         f"browser as its own process (plain Chromium, no playwright here) for {duration_s:.0f} s …",
         flush=True,
     )
-    ext, ext_rate = _external_browser_jitter(duration_s, executable)
+    ext, ext_rate, ext_floor = _external_browser_jitter(duration_s, executable)
     from teachapp.bench.silent_loss import measure_silent_loss, print_silent_loss
 
     n_freezes = 5 if quick else 20
     print(f"silent network loss of the operator, {n_freezes} times …", flush=True)
     silent = measure_silent_loss(n_freezes, verbose=False)
     print(f"{'control thread':<28} {priority}")
-    print(_jitter_line("baseline (loop alone)", base))
-    print(_jitter_line("with browser + recording", st))
-    print(_jitter_line("browser process + recording", ext))
+    for name, stats, probe_stats in (
+        ("baseline (loop alone)", base, base_floor),
+        ("with browser + recording", st, floor),
+        ("browser process + recording", ext, ext_floor),
+    ):
+        print(_jitter_line(name, stats))
+        if probe_stats is not None:
+            print(probe_stats.line("  platform floor, same time"))
+    print(
+        f"{'':<28} (platform floor: a bare real-time thread in a process of its own, same "
+        "priority, same 2 ms grid: how late this machine wakes anything)"
+    )
     print(
         f"{'':<28} (the row above: what a user's own browser costs; the row before it also "
         "runs playwright inside this process, which shares the interpreter lock)"

@@ -1,0 +1,45 @@
+"""The platform probe of ``teachapp bench web`` sees a machine that wakes it late.
+
+The probe is a process of its own; stopping it (SIGSTOP) for 40 ms is what a host taking the
+CPU away looks like to it. It must count that wake-up as over 5 ms late and report it as its
+worst case; when it cannot report, the benchmark gets None and a line saying so.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import time
+
+import pytest
+
+from teachapp.bench.platform_probe import PlatformProbe
+
+
+def _pid(probe: PlatformProbe) -> int:
+    proc = probe._proc
+    assert proc is not None
+    return proc.pid
+
+
+def test_probe_counts_a_stall_of_its_process() -> None:
+    probe = PlatformProbe(1.0).start()
+    time.sleep(0.4)  # the interpreter has started and the probe is on its grid
+    os.kill(_pid(probe), signal.SIGSTOP)
+    time.sleep(0.04)
+    os.kill(_pid(probe), signal.SIGCONT)
+    stats = probe.result()
+    assert stats is not None
+    assert stats.wakeups == 500
+    assert stats.late_over_5ms >= 1
+    assert stats.lateness_max_s >= 0.03
+    assert 0.0 <= stats.lateness_median_s <= stats.lateness_p99_s <= stats.lateness_max_s
+    assert stats.lateness_median_s < 0.005  # the other wake-ups were on time
+
+
+def test_probe_that_dies_gives_none_and_says_why(capsys: pytest.CaptureFixture[str]) -> None:
+    probe = PlatformProbe(5.0).start()
+    time.sleep(0.2)
+    os.kill(_pid(probe), signal.SIGKILL)
+    assert probe.result() is None
+    assert "platform probe: failed" in capsys.readouterr().out
