@@ -16,7 +16,8 @@ updates at 30 Hz). Printed:
 - under each of those rows, the platform floor over the same seconds
   (:mod:`teachapp.bench.platform_probe`): how late this machine wakes a bare real-time thread
   that does nothing else, so that a late tick can be told from a late machine;
-- the view update rate (frames drawn by the view thread per second);
+- the view update rate (frames drawn by the view thread per second), and how many frames per
+  second the page itself drew meanwhile (``requestAnimationFrame``);
 - key press → waypoint stored, three ways: from the key event's own time stamp in the page
   (``KeyboardEvent.timeStamp``: when the browser received the key, before it waited for the busy
   page) to the waypoint reaching this process from the control process; from
@@ -66,6 +67,19 @@ KEY_STAMPS_JS = """() => {
 }"""
 """Records, in the page, the wall-clock time [ms since the epoch] at which each W key event was
 created (``KeyboardEvent.timeStamp``), before the page's busy main thread got to it."""
+
+PAGE_FRAME_RATE_JS = """(ms) => new Promise((done) => {
+  let n = 0;
+  const t0 = performance.now();
+  const frame = (t) => {
+    n += 1;
+    if (t - t0 < ms) requestAnimationFrame(frame);
+    else done((1000 * n) / (t - t0));
+  };
+  requestAnimationFrame(frame);
+})"""
+"""Frames the page drew per second over ``ms`` [ms]; while the robot moves every frame has
+something new to draw, so this is the rate the worker sees."""
 
 
 def _jitter_line(name: str, st: Any) -> str:
@@ -309,6 +323,7 @@ def run(quick: bool) -> None:
                     cpu_chrome += p.cpu_percent(None)
                 except psutil.Error:
                     pass
+            page_fps = float(page.evaluate(PAGE_FRAME_RATE_JS, 3000))  # the robot still moving
             operator.stop_event.set()
             operator.join()
             page.keyboard.press("r")
@@ -339,17 +354,21 @@ def run(quick: bool) -> None:
         if probe_stats is not None:
             print(probe_stats.line("  platform floor, same time"))
     print(
-        f"{'':<28} (platform floor: a bare real-time thread in a process of its own, same "
-        "priority, same 2 ms grid: how late this machine wakes anything)"
+        f"{'':<28} (browser process: what a user's own browser costs; with browser: playwright "
+        "also runs inside this process and shares its interpreter lock)"
     )
     print(
-        f"{'':<28} (the row above: what a user's own browser costs; the row before it also "
-        "runs playwright inside this process, which shares the interpreter lock)"
+        f"{'':<28} (platform floor: a bare real-time thread in a process of its own, same "
+        "priority, same 2 ms grid: how late this machine wakes anything)"
     )
     print(f"{'view update rate, browser process':<28} {ext_rate:.1f} Hz")
     if base.lateness_p99_s > 0:
         print(f"{'ratio p99 lateness':<28} {st.lateness_p99_s / base.lateness_p99_s:.2f}× baseline")
     print(f"{'view update rate':<28} {frames / elapsed:.1f} Hz (target ≥ 30 Hz)")
+    print(
+        f"{'  frames the page drew':<28} {page_fps:.1f} per second (requestAnimationFrame while "
+        "the robot moves: this headless Chromium renders WebGL in software, without a GPU)"
+    )
     if latencies:
         lat_ms = sorted(v * 1e3 for v in latencies)
         if from_event:
