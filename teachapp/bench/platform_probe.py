@@ -9,10 +9,12 @@ Example::
 at the control thread's priority (:data:`teachapp.runtime.priority.CONTROL_PRIORITY`) when the
 OS allows it, waking on the same 2 ms grid with the same ``time.sleep`` as
 :class:`~teachapp.runtime.realtime.RealtimeRunner`, and recording how late each wake-up is. It
-imports nothing but the standard library, holds no lock and allocates nothing per wake-up, so
-what it sees is the machine: the kernel's timer and scheduler, interrupts, and a virtual
-machine's host taking the CPU away. A control tick late by more than the probe's worst case is
-the application's doing; one within it may be the platform's.
+imports only the standard library (and the priority helper), holds no lock and allocates
+nothing per wake-up, so what it sees is the machine: the kernel's timer and scheduler,
+interrupts, and a virtual machine's host taking the CPU away. A control loop late much more
+often, or by much more, than the probe in the same seconds is the application's doing; within
+the probe's figures it may be the platform's. The probe shares the CPUs with the control thread
+at the same priority; it needs a few microseconds per wake-up.
 
 ``teachapp bench web`` runs it alongside each phase (docs/benchmarks.md, *Browser app*).
 """
