@@ -29,7 +29,16 @@ def _meshes(urdf: object) -> dict[str, trimesh.Trimesh]:
     return dict(urdf.scene.geometry)  # type: ignore[attr-defined]
 
 
-def test_view_meshes_have_far_fewer_triangles_in_the_same_place_and_colour() -> None:
+def _drawn_color(mesh: trimesh.Trimesh) -> np.ndarray:
+    """The base colour the page drew the original mesh in: its glTF material's
+    ``baseColorFactor`` (the UR meshes that get simplified all have one)."""
+    return np.asarray(mesh.visual.material.baseColorFactor, dtype=np.uint8)
+
+
+def test_view_meshes_have_far_fewer_triangles_same_surface_and_colour() -> None:
+    """Simplified, the robot keeps its shape: no holes (every point of the original surface is
+    within 3 mm of the simplified one), no bulges (no simplified vertex more than 2.5 mm off
+    the original), about the same area, and each mesh's colour."""
     desc = RobotDescription()
     original = _meshes(load_yourdfpy(robot_urdf(desc, mesh_uri="file")))
     simple = _meshes(simplify_for_view(load_yourdfpy(robot_urdf(desc, mesh_uri="file"))))
@@ -37,6 +46,9 @@ def test_view_meshes_have_far_fewer_triangles_in_the_same_place_and_colour() -> 
     n_before = sum(len(m.faces) for m in original.values())
     n_after = sum(len(m.faces) for m in simple.values())
     assert n_after < 0.4 * n_before, (n_before, n_after)
+    area_before = sum(m.area for m in original.values())
+    area_after = sum(m.area for m in simple.values())
+    assert area_after == pytest.approx(area_before, rel=0.03)
     for name, before in original.items():
         after = simple[name]
         if len(before.faces) <= VIEW_MIN_FACES:
@@ -45,19 +57,17 @@ def test_view_meshes_have_far_fewer_triangles_in_the_same_place_and_colour() -> 
             np.testing.assert_allclose(after.vertices, before.vertices)
             continue
         assert len(after.faces) < len(before.faces)
-        # Same place: the bounding boxes agree to 1 mm, and the simplified surface nowhere lies
-        # more than 2.5 mm off the original (sampled vertices; metres, the meshes' own units).
-        np.testing.assert_allclose(after.bounds, before.bounds, atol=1e-3)
-        _, dist, _ = trimesh.proximity.closest_point(before, after.vertices[::3])
-        assert float(np.max(dist)) < 2.5e-3, (name, float(np.max(dist)))
-        # Same colour: one colour, the original's main colour.
+        # Metres, the meshes' own units. Holes: points sampled on the original surface.
+        points, _ = trimesh.sample.sample_surface(before, 1500, seed=7)
+        _, hole_m, _ = trimesh.proximity.closest_point(after, points)
+        assert float(np.max(hole_m)) < 3e-3, (name, float(np.max(hole_m)))
+        # Bulges: every vertex of the simplified mesh.
+        _, bulge_m, _ = trimesh.proximity.closest_point(before, after.vertices)
+        assert float(np.max(bulge_m)) < 2.5e-3, (name, float(np.max(bulge_m)))
+        # One colour, the one the original is drawn in.
         colors = np.unique(after.visual.face_colors, axis=0)
         assert len(colors) == 1
-        material = getattr(before.visual, "material", None)
-        expected = getattr(material, "main_color", None)
-        if expected is None:
-            expected = before.visual.main_color
-        np.testing.assert_array_equal(colors[0], np.asarray(expected, dtype=np.uint8))
+        np.testing.assert_array_equal(colors[0], _drawn_color(before))
 
 
 @pytest.fixture(scope="module")

@@ -358,8 +358,8 @@ def run(quick: bool) -> None:
         "also runs inside this process and shares its interpreter lock)"
     )
     print(
-        f"{'':<28} (platform floor: a bare real-time thread in a process of its own, same "
-        "priority, same 2 ms grid: how late this machine wakes anything)"
+        f"{'':<28} (platform floor: a bare Python real-time thread in a process of its own, "
+        "same priority, same 2 ms grid: how late this machine wakes such a thread meanwhile)"
     )
     print(f"{'view update rate, browser process':<28} {ext_rate:.1f} Hz")
     if base.lateness_p99_s > 0:

@@ -10,6 +10,7 @@ is not in the URDF: the view moves the scene node of ``base`` to the base pose.
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import numpy as np
@@ -17,6 +18,8 @@ import numpy as np
 from teachapp.errors import ModelError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.kinematics.visual import load_yourdfpy, robot_urdf
+
+log = logging.getLogger(__name__)
 
 VIEW_FACE_FRACTION = 0.3
 """The share of a visual mesh's triangles the page draws [-] (see :func:`simplify_for_view`)."""
@@ -36,19 +39,26 @@ def simplify_for_view(urdf: Any, fraction: float = VIEW_FACE_FRACTION) -> Any:
 
     The UR meshes have ≈ 116 000 triangles; a browser without a GPU renders them in software and
     then answers a key press only after its frame is done (``docs/benchmarks.md``, *Browser
-    app*). At 30 % each mesh keeps its extent to 1 mm and no surface moves by more than
-    2.5 mm (``tests/test_webapp_view_cost.py``); small rounded details flatten. Kinematics never
-    use these meshes. A mesh that cannot be simplified is kept as it is."""
+    app*). The meshes come with their vertices split along every normal and texture seam; they
+    are welded first (``merge_vertices``), otherwise the decimation tears the surface open along
+    the seams. At 30 % every point of the original surface stays within 3 mm of the simplified
+    one, no simplified vertex lies more than 2.5 mm off the original and the area is kept to a
+    few per cent (``tests/test_webapp_view_cost.py``); thin ridges and small rounded details
+    flatten. Kinematics never use these meshes. A mesh that cannot be simplified is drawn as it
+    is (logged)."""
     import trimesh
 
     geometry = urdf.scene.geometry
     for name, mesh in list(geometry.items()):
         if not isinstance(mesh, trimesh.Trimesh) or len(mesh.faces) <= VIEW_MIN_FACES:
             continue
-        target = max(VIEW_MIN_FACES, int(len(mesh.faces) * fraction))
+        target_faces = max(VIEW_MIN_FACES, int(len(mesh.faces) * fraction))
+        welded = mesh.copy()
+        welded.merge_vertices(merge_tex=True, merge_norm=True)
         try:
-            simple = mesh.simplify_quadric_decimation(face_count=target)
-        except Exception:  # an odd mesh (or the simplifier missing): draw the original
+            simple = welded.simplify_quadric_decimation(face_count=target_faces)
+        except Exception as exc:  # an odd mesh, or a trimesh without the simplifier
+            log.warning("teachapp: mesh %s drawn unsimplified (%r)", name, exc)
             continue
         if len(simple.faces) == 0:
             continue
