@@ -181,6 +181,27 @@ def test_drag_moves_robot_and_release_stops_it(ts: TeachServer, holder: FakeClie
     assert np.allclose(tick.qd_rad_s, 0.0, atol=1e-9)
 
 
+def test_rotating_the_gizmo_twists_the_tool(ts: TeachServer, holder: FakeClient) -> None:
+    """Turning the gizmo 0.3 rad about the vertical, without moving it, is an operator torque
+    about +z (toward the turned orientation) and no force."""
+    wait_ticks(ts)
+    tick = ts.session.view.latest
+    assert tick is not None
+    p0 = np.array(tick.tcp_position_world_m)
+    x, y, z, w = (float(v) for v in tick.tcp_quat_world_xyzw)
+    half = 0.15  # [rad] half of the 0.3 rad turn
+    cz, sz = np.cos(half), np.sin(half)  # q_z(0.3) ⊗ q_tcp, in (w, x, y, z)
+    turned = (cz * w - sz * z, cz * x - sz * y, cz * y + sz * x, cz * z + sz * w)
+    assert ts.app.drag_hand(HOLDER, p0, turned, "start")
+    tick = tick_after(ts, 5)
+    tau_base = np.asarray(tick.wrench_ext_base[3:])
+    f_base = np.asarray(tick.wrench_ext_base[:3])
+    assert ts.app.drag_hand(HOLDER, p0, turned, "end")
+    assert tau_base[2] > 0.5  # [N·m] about +z, toward the turned orientation
+    assert float(np.linalg.norm(tau_base[:2])) < 0.01 * tau_base[2]
+    assert float(np.linalg.norm(f_base)) < 0.1  # [N] the hand did not move
+
+
 def test_stop_releases_and_halts_grab_resumes(ts: TeachServer, holder: FakeClient) -> None:
     """Space releases the hand and halts; the robot holds still even with a new target
     until the hand is grabbed again."""
