@@ -18,10 +18,10 @@ from teachapp.kinematics.mobile_manipulator import (
     RobotDescription,
     build_arm_model,
 )
-from teachapp.program.execute import effective_waypoints, execute_recording, run_program
+from teachapp.program.execute import execute_recording, run_program
 from teachapp.program.trajectory import DEFAULT_JOINT_ACCEL_RAD_S2, ProgramLimits
 from teachapp.recording.reader import load_recording
-from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
+from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
 from teachapp.recording.writer import DemoRecorder
 from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
 from teachapp.robot.sim import SimulatedChimera, start_pose_behind
@@ -178,18 +178,6 @@ def test_feedback_corrects_actuator_errors(
     )
     _check_arrivals(arrived, taught_wps)
     assert report.max_tcp_error_m < 1e-3
-
-
-def test_removed_waypoints_are_not_executed() -> None:
-    """A waypoint withdrawn by a later 'waypoint_removed' event is not part of the program."""
-    wps = [
-        WaypointRecord(i, "", 10 * i, np.zeros(6), np.zeros(3), np.zeros(3), np.zeros(3))
-        for i in range(4)
-    ]
-    events = [EventRecord(25, EventLevel.INFO, "waypoint_removed", "waypoint 2 removed")]
-    assert [w.index for w in effective_waypoints(wps, events)] == [0, 1, 3]
-    events = [EventRecord(35, EventLevel.INFO, "waypoint_removed", "gone")]  # no index: the last
-    assert [w.index for w in effective_waypoints(wps, events)] == [0, 1, 2]
 
 
 def test_cli_replay_execute_never_overwrites(

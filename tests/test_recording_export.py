@@ -15,6 +15,7 @@ from teachapp.cli.main import main
 from teachapp.control.params import ControllerParams
 from teachapp.errors import InvalidInputError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.program.urscript import export_urscript
 from teachapp.recording.export import CSV_COLUMNS, export_recording
 from teachapp.recording.records import EventLevel, EventRecord
 from teachapp.recording.synthetic import synthetic_tick, synthetic_waypoint
@@ -44,7 +45,7 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
                 )
         # the worker withdrew the last waypoint; it stays in the file but not in the program
         rec.log_event(
-            EventRecord(2_000_000_000, EventLevel.INFO, "waypoint_removed", "waypoint 4 removed")
+            EventRecord(2_000_000_000, EventLevel.INFO, "waypoint_removed", "waypoint 4 removed", 4)
         )
     return rec.path
 
@@ -68,8 +69,8 @@ def parse_urscript(text: str) -> list[tuple[list[float], float, float]]:
 def test_urscript_is_one_movej_per_waypoint(recording: Path, tmp_path: Path) -> None:
     """The program is exactly the standing waypoints' movej calls, in order, with the recorded
     joint angles, the asked speed and acceleration, and the base poses as comments."""
-    out = export_recording(
-        recording, "urscript", tmp_path / "p.script", speed_rad_s=0.5, acceleration_rad_s2=0.8
+    out = export_urscript(
+        recording, tmp_path / "p.script", speed_rad_s=0.5, acceleration_rad_s2=0.8
     )
     text = out.read_text()
     moves = parse_urscript(text)

@@ -64,7 +64,7 @@ def loaded(recording: Path) -> LoadedRecording:
 
 def test_timeline_tick_at_is_last_tick_not_after(loaded: LoadedRecording) -> None:
     """tick_at(t) is the latest tick with t_ns ≤ t0 + t, clamped at both ends."""
-    tl = Timeline(loaded.ticks, loaded.waypoints, loaded.events)
+    tl = Timeline(*_parts(loaded))
     t0 = loaded.ticks[0].t_ns
     for t_s in (0.0, 0.1234, 0.5, 1.0, tl.duration_s):
         tick = tl.tick_at(t_s)
@@ -77,7 +77,7 @@ def test_timeline_tick_at_is_last_tick_not_after(loaded: LoadedRecording) -> Non
 
 def test_timeline_waypoints_appear_and_withdrawn_one_disappears(loaded: LoadedRecording) -> None:
     """A waypoint shows from its mark on; the withdrawn one disappears at its removal event."""
-    tl = Timeline(loaded.ticks, loaded.waypoints, loaded.events)
+    tl = Timeline(*_parts(loaded))
     t0 = loaded.ticks[0].t_ns
     first, second = sorted(loaded.waypoints, key=lambda w: w.t_ns)
     removal = next(e for e in loaded.events if e.kind == "waypoint_removed")
@@ -138,5 +138,5 @@ def test_export_viser_file_decodes_with_frames_and_waypoints(
     assert len({m[0] for m in turns}) > 3  # at several distinct times
 
 
-def _parts(rec: LoadedRecording) -> tuple[list, list, list]:  # type: ignore[type-arg]
-    return rec.ticks, rec.waypoints, rec.events
+def _parts(rec: LoadedRecording) -> tuple[list, list, list, list]:  # type: ignore[type-arg]
+    return rec.ticks, rec.waypoints, rec.events, rec.removals

@@ -60,7 +60,8 @@ def _print_info(info: Any, max_events: int) -> None:
     width = max((len(t.topic) for t in info.topics), default=10)
     for t in info.topics:
         echo(f"  {t.topic:<{width}}  {t.type:<38} {t.count:>9}  {t.rate_hz:8.1f} Hz")
-    echo(f"waypoints  {len(info.waypoints)}")
+    standing = {id(w) for w in info.standing_waypoints()}
+    echo(f"waypoints  {len(info.waypoints)} ({len(standing)} standing)")
     for w in info.waypoints:
         q = ", ".join(f"{v:+.3f}" for v in w.q_rad)
         x, y, th = (float(v) for v in w.base_pose_world)
@@ -68,6 +69,7 @@ def _print_info(info: Any, max_events: int) -> None:
         echo(
             f"  {w.index:>3}{label} t={(w.t_ns - info.start_t_ns) / 1e9:.3f} s  q=[{q}] rad  "
             f"base=({x:.3f} m, {y:.3f} m, {th:.3f} rad)"
+            + ("" if id(w) in standing else "  (withdrawn)")
         )
     echo(f"events     {len(info.events)}")
     for e in info.events[:max_events]:
@@ -136,7 +138,7 @@ def register(app: typer.Typer) -> None:
 
         Example: teachapp export recordings/pull.mcap --format urscript --out pull.script
         """
-        from teachapp.recording.export import FORMATS, export_recording
+        from teachapp.cli.exports import FORMATS, export_recording
 
         if fmt not in FORMATS:
             raise InvalidInputError(f"unknown --format {fmt!r}; valid: {_FORMATS}")

@@ -33,7 +33,6 @@ from teachapp.errors import InvalidInputError, RobotError
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription, T_base_arm
 from teachapp.kinematics.singularity import det_j_closed_form
 from teachapp.program.trajectory import ProgramLimits, ProgramPlan, plan_program, wrap_angle
-from teachapp.recording.export import effective_waypoints
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend, RobotCommand
 from teachapp.runtime.loop import quat_xyzw_of_matrix
@@ -339,7 +338,7 @@ def execute_recording(
         progress(f"loading {recording} …")
     rec = load_recording(recording)
     desc = rec.description()
-    waypoints = effective_waypoints(rec.waypoints, rec.events)
+    waypoints = rec.standing_waypoints()
     if not waypoints:
         raise InvalidInputError(f"{recording} has no waypoints: there is no program to execute")
     start = rec.ticks[0] if rec.ticks else None

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from pathlib import Path
 
 from teachapp.errors import InvalidInputError
 from teachapp.recording.records import WaypointRecord
@@ -80,3 +81,36 @@ def urscript_program(
         lines.append(f"  movej([{joints}], a={acceleration_rad_s2:g}, v={speed_rad_s:g}{blend})")
     lines += ["end", f"{name}()"]
     return "\n".join(lines) + "\n"
+
+
+SUFFIX = ".script"
+
+
+def export_urscript(
+    recording: Path,
+    out: Path | None = None,
+    *,
+    force: bool = False,
+    acceleration_rad_s2: float | None = None,
+    speed_rad_s: float | None = None,
+    blend_m: float = 0.0,
+) -> Path:
+    """Write the program of ``recording``'s standing waypoints to ``out`` (default
+    ``NAME.script`` next to it; never overwritten unless ``force``); returns the path."""
+    from teachapp.recording.export import output_path, write_text
+    from teachapp.recording.info import recording_info
+
+    recording = Path(recording)
+    target = output_path(recording, SUFFIX, out, force=force)
+    info = recording_info(recording)
+    task = info.metadata.get("teachapp.session", {}).get("task", "")
+    text = urscript_program(
+        info.standing_waypoints(),
+        acceleration_rad_s2=DEFAULT_ACCELERATION_RAD_S2
+        if acceleration_rad_s2 is None
+        else acceleration_rad_s2,
+        speed_rad_s=DEFAULT_SPEED_RAD_S if speed_rad_s is None else speed_rad_s,
+        blend_m=blend_m,
+        title=recording.name + (f", task {task}" if task else ""),
+    )
+    return write_text(target, text)

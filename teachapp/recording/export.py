@@ -1,4 +1,5 @@
-"""The waypoints of a recording as JSON, CSV or URScript.
+"""The standing waypoints of a recording as JSON or CSV (the URScript program is in
+:mod:`teachapp.program.urscript`, the ``.viser`` scene in :mod:`teachapp.webapp.scene_export`).
 
 Per waypoint: index, label, time (``time_s`` from the start of the recording and ``t_ns`` of
 the control clock), the six joint angles [rad] (``actual_q_0`` … ``actual_q_5`` in CSV, UR's
@@ -11,23 +12,17 @@ from __future__ import annotations
 import csv
 import io
 import json
-import re
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from teachapp.errors import InvalidInputError, RecordingError
 from teachapp.recording.info import recording_info
-from teachapp.recording.records import EventRecord, WaypointRecord
+from teachapp.recording.records import WaypointRecord
 
-_REMOVED = re.compile(r"waypoint (\d+)")
-FORMATS: tuple[str, ...] = ("json", "csv", "urscript", "viser")
-SUFFIXES = {
-    "json": ".waypoints.json",
-    "csv": ".waypoints.csv",
-    "urscript": ".script",
-    "viser": ".viser",
-}
+FORMATS: tuple[str, ...] = ("json", "csv")
+"""The formats of this module (the CLI adds ``urscript`` from program, ``viser`` from webapp)."""
+SUFFIXES = {"json": ".waypoints.json", "csv": ".waypoints.csv"}
 CSV_COLUMNS: tuple[str, ...] = (
     "index",
     "label",
@@ -44,28 +39,6 @@ CSV_COLUMNS: tuple[str, ...] = (
     "base_y_m",
     "base_theta_rad",
 )
-
-
-def effective_waypoints(
-    waypoints: Sequence[WaypointRecord], events: Sequence[EventRecord]
-) -> list[WaypointRecord]:
-    """The waypoints still standing: those withdrawn by a later ``waypoint_removed`` event are
-    dropped (the event names the index; without one, the last standing waypoint goes)."""
-    items: list[tuple[int, int, object]] = [(w.t_ns, 0, w) for w in waypoints]
-    items += [(e.t_ns, 1, e) for e in events if e.kind == "waypoint_removed"]
-    standing: list[WaypointRecord] = []
-    for _, _, item in sorted(items, key=lambda x: (x[0], x[1])):
-        if isinstance(item, WaypointRecord):
-            standing.append(item)
-            continue
-        assert isinstance(item, EventRecord)
-        match = _REMOVED.search(item.text)
-        index = int(match.group(1)) if match else None
-        for k in range(len(standing) - 1, -1, -1):
-            if index is None or standing[k].index == index:
-                del standing[k]
-                break
-    return standing
 
 
 def waypoint_rows(waypoints: Sequence[WaypointRecord], start_t_ns: int) -> list[dict[str, Any]]:
@@ -146,60 +119,27 @@ def waypoints_json(
     return json.dumps(doc, indent=2) + "\n"
 
 
-def default_output(recording: Path, fmt: str) -> Path:
+def default_output(recording: Path, suffix: str) -> Path:
+    """``NAME<suffix>`` next to ``NAME.mcap`` (or ``NAME.mcap.part``)."""
     stem = recording.name
-    for suffix in (".mcap.part", ".mcap"):
-        if stem.endswith(suffix):
-            stem = stem[: -len(suffix)]
+    for ending in (".mcap.part", ".mcap"):
+        if stem.endswith(ending):
+            stem = stem[: -len(ending)]
             break
-    return recording.with_name(stem + SUFFIXES[fmt])
+    return recording.with_name(stem + suffix)
 
 
-def export_recording(
-    recording: Path,
-    fmt: str,
-    out: Path | None = None,
-    *,
-    force: bool = False,
-    acceleration_rad_s2: float | None = None,
-    speed_rad_s: float | None = None,
-    blend_m: float = 0.0,
-) -> Path:
-    """Write the waypoints of ``recording`` in ``fmt``; returns the output path.
-
-    Never overwrites ``out`` unless ``force``. ``viser`` delegates to the web app's exporter.
-    """
-    if fmt not in FORMATS:
-        raise InvalidInputError(f"unknown export format {fmt!r}; valid: {', '.join(FORMATS)}")
-    recording = Path(recording)
-    target = Path(out) if out is not None else default_output(recording, fmt)
+def output_path(recording: Path, suffix: str, out: Path | None, *, force: bool) -> Path:
+    """Where an export of ``recording`` goes: ``out``, or :func:`default_output`; refused
+    (InvalidInputError) if it exists and not ``force``."""
+    target = Path(out) if out is not None else default_output(Path(recording), suffix)
     if target.exists() and not force:
         raise InvalidInputError(f"{target} exists; pass --force to overwrite it")
-    if fmt == "viser":
-        return _export_viser(recording, target)
-    info = recording_info(recording)
-    waypoints = effective_waypoints(info.waypoints, info.events)
-    metadata, start = info.metadata, info.start_t_ns
-    if fmt == "csv":
-        text = waypoints_csv(waypoints, start)
-    elif fmt == "json":
-        text = waypoints_json(waypoints, start, metadata, recording.name)
-    else:
-        from teachapp.program.urscript import (
-            DEFAULT_ACCELERATION_RAD_S2,
-            DEFAULT_SPEED_RAD_S,
-            urscript_program,
-        )
+    return target
 
-        session = metadata.get("teachapp.session", {})
-        title = f"{recording.name}" + (f", task {session['task']}" if session.get("task") else "")
-        text = urscript_program(
-            waypoints,
-            acceleration_rad_s2=acceleration_rad_s2 or DEFAULT_ACCELERATION_RAD_S2,
-            speed_rad_s=speed_rad_s or DEFAULT_SPEED_RAD_S,
-            blend_m=blend_m,
-            title=title,
-        )
+
+def write_text(target: Path, text: str) -> Path:
+    """Write an export; RecordingError (one line) if the file cannot be written."""
     try:
         target.write_text(text, encoding="utf-8")
     except OSError as exc:
@@ -207,11 +147,23 @@ def export_recording(
     return target
 
 
-def _export_viser(recording: Path, target: Path) -> Path:
-    try:
-        from teachapp.webapp.scene_export import export_viser_scene
-    except ImportError as exc:
-        raise InvalidInputError(
-            f"the viser scene export is not available in this installation ({exc})"
-        ) from None
-    return Path(export_viser_scene(recording, target))
+def export_recording(
+    recording: Path, fmt: str, out: Path | None = None, *, force: bool = False
+) -> Path:
+    """Write the standing waypoints of ``recording`` as ``fmt`` (json or csv); the output path.
+
+    Never overwrites ``out`` unless ``force``. The URScript program is
+    :func:`teachapp.program.urscript.export_urscript`, the ``.viser`` scene
+    :func:`teachapp.webapp.scene_export.export_viser_scene`; the CLI offers all four.
+    """
+    if fmt not in FORMATS:
+        raise InvalidInputError(f"unknown export format {fmt!r}; valid: {', '.join(FORMATS)}")
+    recording = Path(recording)
+    target = output_path(recording, SUFFIXES[fmt], out, force=force)
+    info = recording_info(recording)
+    waypoints = info.standing_waypoints()
+    if fmt == "csv":
+        text = waypoints_csv(waypoints, info.start_t_ns)
+    else:
+        text = waypoints_json(waypoints, info.start_t_ns, info.metadata, recording.name)
+    return write_text(target, text)

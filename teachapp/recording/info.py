@@ -21,7 +21,13 @@ from teachapp.recording.index import iter_indexed_messages
 from teachapp.recording.metadata import META_SESSION, META_SUMMARY
 from teachapp.recording.records import EventRecord, WaypointRecord
 from teachapp.recording.scan import check_magic, open_recording
-from teachapp.recording.topics import TOPIC_EVENTS, TOPIC_STATE, TOPIC_WAYPOINTS
+from teachapp.recording.standing import WaypointRemoval, recorded_removals, standing_waypoints
+from teachapp.recording.topics import (
+    TOPIC_EVENTS,
+    TOPIC_STATE,
+    TOPIC_WAYPOINT_REMOVALS,
+    TOPIC_WAYPOINTS,
+)
 
 
 @dataclass
@@ -47,16 +53,25 @@ class RecordingInfo:
     modes_visited: list[str]
     mode_time_s: dict[str, float]
     waypoints: list[WaypointRecord]
+    """Every waypoint in the file, withdrawn ones too."""
     events: list[EventRecord]
     metadata: dict[str, dict[str, str]]
     notes: list[str] = field(default_factory=list)
+    removals: list[WaypointRemoval] = field(default_factory=list)
+    """The waypoints withdrawn, in time order (read as :mod:`teachapp.recording.standing` says)."""
+
+    def standing_waypoints(self) -> list[WaypointRecord]:
+        """The waypoints marked and not withdrawn (what export and execute use)."""
+        return standing_waypoints(self.waypoints, self.removals)
 
     def to_json_dict(self) -> dict[str, Any]:
         out = asdict(self)
+        standing = {id(w) for w in self.standing_waypoints()}
         out["waypoints"] = [
             {
                 "index": w.index,
                 "label": w.label,
+                "standing": id(w) in standing,
                 "t_ns": w.t_ns,
                 "time_s": (w.t_ns - self.start_t_ns) / 1e9,
                 "q_rad": [float(v) for v in w.q_rad],
@@ -116,11 +131,15 @@ def recording_info(path: Path) -> RecordingInfo:
             _is_teachapp(metadata, topics, path)
             waypoints: list[WaypointRecord] = []
             events: list[EventRecord] = []
+            removal_messages: list[WaypointRemoval] = []
             by_topic = {c.topic: c.id for c in summary.channels.values()}
-            sparse = [by_topic[t] for t in (TOPIC_WAYPOINTS, TOPIC_EVENTS) if t in by_topic]
+            sparse_topics = (TOPIC_WAYPOINTS, TOPIC_EVENTS, TOPIC_WAYPOINT_REMOVALS)
+            sparse = [by_topic[t] for t in sparse_topics if t in by_topic]
             for cid, _, _, data in iter_indexed_messages(stream, summary, sparse):
                 if cid == by_topic.get(TOPIC_WAYPOINTS):
                     waypoints.append(msg.decode_waypoint(data))
+                elif cid == by_topic.get(TOPIC_WAYPOINT_REMOVALS):
+                    removal_messages.append(WaypointRemoval(*msg.decode_waypoint_removal(data)))
                 else:
                     events.append(msg.decode_log(data))
             modes, mode_time = _modes_from_summary(metadata)
@@ -163,6 +182,7 @@ def recording_info(path: Path) -> RecordingInfo:
         waypoints=waypoints,
         events=events,
         metadata=metadata,
+        removals=recorded_removals(metadata, removal_messages, events),
     )
 
 
@@ -203,4 +223,5 @@ def _info_by_scan(path: Path, size: int) -> RecordingInfo:
         events=rec.events,
         metadata=rec.metadata,
         notes=[] if rec.complete else [f"unfinished file: run `teachapp recover {path}`"],
+        removals=rec.removals,
     )

@@ -244,6 +244,24 @@ def decode_waypoint(data: bytes) -> WaypointRecord:
     )
 
 
+# --- teachapp_msgs/msg/WaypointRemoval ----------------------------------------------------
+
+
+def encode_waypoint_removal(t_ns: int, index: int) -> bytes:
+    """teachapp_msgs/msg/WaypointRemoval (``recording/msg/WaypointRemoval.msg``)."""
+    w = CdrWriter()
+    w.header(t_ns, FRAME_ARM_BASE)
+    w.uint32(index)
+    return w.data()
+
+
+def decode_waypoint_removal(data: bytes) -> tuple[int, int]:
+    """(stamp [ns], index withdrawn)."""
+    r = CdrReader(data)
+    t_ns, _ = r.header()
+    return t_ns, r.uint32()
+
+
 # --- rcl_interfaces/msg/Log ---------------------------------------------------------------
 
 

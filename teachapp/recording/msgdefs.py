@@ -12,7 +12,7 @@ and that type's text, in depth-first order of first use::
     builtin_interfaces/Time stamp
     ...
 
-Our own types (``teachapp_msgs/msg/ControllerState``, ``teachapp_msgs/msg/Waypoint``) are
+Our own types (``teachapp_msgs/msg/ControllerState``, ``Waypoint``, ``WaypointRemoval``) are
 ``.msg`` files shipped in this package (``recording/msg``); the standard ones are in
 :mod:`teachapp.recording.ros_msgdefs`.
 """
@@ -27,7 +27,7 @@ from teachapp.errors import RecordingError
 from teachapp.recording.ros_msgdefs import STANDARD_MSGDEFS
 
 OUR_PACKAGE = "teachapp_msgs"
-OUR_TYPES: tuple[str, ...] = ("ControllerState", "Waypoint")
+OUR_TYPES: tuple[str, ...] = ("ControllerState", "Waypoint", "WaypointRemoval")
 SEPARATOR = "=" * 80 + "\n"
 
 _PRIMITIVES = frozenset(

@@ -26,6 +26,7 @@ from teachapp.recording import messages as msg
 from teachapp.recording.metadata import META_PARAMS, META_ROBOT, META_SESSION
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
 from teachapp.recording.scan import RawMessage, ScanEnd, open_recording, scan
+from teachapp.recording.standing import WaypointRemoval, recorded_removals, standing_waypoints
 from teachapp.recording.topics import (
     TOPIC_EVENTS,
     TOPIC_FEEDBACK_WRENCH,
@@ -33,6 +34,7 @@ from teachapp.recording.topics import (
     TOPIC_ODOM,
     TOPIC_ROBOT_DESCRIPTION,
     TOPIC_STATE,
+    TOPIC_WAYPOINT_REMOVALS,
     TOPIC_WAYPOINTS,
     TOPIC_WRENCH,
 )
@@ -46,6 +48,7 @@ _DECODED_TOPICS = frozenset(
         TOPIC_FEEDBACK_WRENCH,
         TOPIC_STATE,
         TOPIC_WAYPOINTS,
+        TOPIC_WAYPOINT_REMOVALS,
         TOPIC_EVENTS,
     )
 )
@@ -67,6 +70,14 @@ class LoadedRecording:
     complete: bool = True
     """False for a truncated file read with ``allow_truncated=True``."""
     topic_counts: dict[str, int] = field(default_factory=dict)
+    removals: list[WaypointRemoval] = field(default_factory=list)
+    """The waypoints withdrawn, in time order, whatever the format version
+    (:func:`teachapp.recording.standing.recorded_removals`)."""
+
+    def standing_waypoints(self) -> list[WaypointRecord]:
+        """The waypoints marked and not withdrawn
+        (:func:`teachapp.recording.standing.standing_waypoints`)."""
+        return standing_waypoints(self.waypoints, self.removals)
 
     def description(self) -> RobotDescription:
         """The robot description the recording was made with."""
@@ -152,6 +163,7 @@ def load_recording(path: Path, *, allow_truncated: bool = False) -> LoadedRecord
     assembler = _TickAssembler()
     waypoints: list[WaypointRecord] = []
     events: list[EventRecord] = []
+    removal_messages: list[WaypointRemoval] = []
     urdf = ""
     counts: dict[str, int] = {}
     end = ScanEnd(complete=False)
@@ -172,6 +184,10 @@ def load_recording(path: Path, *, allow_truncated: bool = False) -> LoadedRecord
                         waypoints.append(msg.decode_waypoint(record.data))
                     elif topic == TOPIC_EVENTS:
                         events.append(msg.decode_log(record.data))
+                    elif topic == TOPIC_WAYPOINT_REMOVALS:
+                        removal_messages.append(
+                            WaypointRemoval(*msg.decode_waypoint_removal(record.data))
+                        )
                     elif topic == TOPIC_ROBOT_DESCRIPTION:
                         urdf = urdf or msg.decode_string(record.data)
                     else:
@@ -215,4 +231,5 @@ def load_recording(path: Path, *, allow_truncated: bool = False) -> LoadedRecord
         urdf=urdf,
         complete=end.complete,
         topic_counts=counts,
+        removals=recorded_removals(metadata, removal_messages, events),
     )

@@ -122,6 +122,9 @@ class EventRecord:
     'waypoint_removed', 'fault', 'queue_full', 'bias', …"""
     text: str
     """One readable line."""
+    removed_waypoint_index: int | None = None
+    """Set on a ``waypoint_removed`` event only: the index of the waypoint withdrawn (a recorder
+    writes it as a ``WaypointRemoval`` message); None otherwise. Never parsed from ``text``."""
 
 
 class TickSink(Protocol):

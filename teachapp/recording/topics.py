@@ -12,6 +12,7 @@ topic                             type                                     conte
 ``/teach/feedback_wrench``        ``geometry_msgs/msg/WrenchStamped``      haptic feedback
 ``/teach/state``                  ``teachapp_msgs/msg/ControllerState``    the rest of a tick
 ``/teach/waypoints``              ``teachapp_msgs/msg/Waypoint``           marked waypoints
+``/teach/waypoint_removals``      ``teachapp_msgs/msg/WaypointRemoval``    withdrawn waypoints
 ``/teach/events``                 ``rcl_interfaces/msg/Log``               events
 ``/teach/markers``                ``visualization_msgs/msg/MarkerArray``   zones, forces, frames
 ================================  =======================================  ======================
@@ -38,6 +39,7 @@ TOPIC_WRENCH = "/wrench"
 TOPIC_FEEDBACK_WRENCH = "/teach/feedback_wrench"
 TOPIC_STATE = "/teach/state"
 TOPIC_WAYPOINTS = "/teach/waypoints"
+TOPIC_WAYPOINT_REMOVALS = "/teach/waypoint_removals"
 TOPIC_EVENTS = "/teach/events"
 TOPIC_MARKERS = "/teach/markers"
 
@@ -59,6 +61,7 @@ TOPICS: tuple[Topic, ...] = (
     Topic(TOPIC_FEEDBACK_WRENCH, "geometry_msgs/msg/WrenchStamped"),
     Topic(TOPIC_STATE, "teachapp_msgs/msg/ControllerState"),
     Topic(TOPIC_WAYPOINTS, "teachapp_msgs/msg/Waypoint"),
+    Topic(TOPIC_WAYPOINT_REMOVALS, "teachapp_msgs/msg/WaypointRemoval"),
     Topic(TOPIC_EVENTS, "rcl_interfaces/msg/Log"),
     Topic(TOPIC_MARKERS, "visualization_msgs/msg/MarkerArray"),
 )

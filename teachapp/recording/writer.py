@@ -97,6 +97,7 @@ from teachapp.recording.topics import (
     TOPIC_STATE,
     TOPIC_TF,
     TOPIC_TF_STATIC,
+    TOPIC_WAYPOINT_REMOVALS,
     TOPIC_WAYPOINTS,
     TOPIC_WRENCH,
     TOPICS,
@@ -651,6 +652,9 @@ class DemoRecorder:
         if not self._latched_written:
             self._start(int(event.t_ns))
         self._add(TOPIC_EVENTS, int(event.t_ns), msg.encode_log(event))
+        if event.removed_waypoint_index is not None:  # as data: docs/recording-format.md
+            removal = msg.encode_waypoint_removal(int(event.t_ns), event.removed_waypoint_index)
+            self._add(TOPIC_WAYPOINT_REMOVALS, int(event.t_ns), removal)
         self.events_written += 1
         self._last_t_ns = max(self._last_t_ns, int(event.t_ns))
 

@@ -46,6 +46,7 @@ from teachapp.control.params import ControllerParams
 from teachapp.control.step import Controller, StepDiagnostics, controller_step
 from teachapp.kinematics.mobile_manipulator import ArmState, RobotDescription
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, TickSink, WaypointRecord
+from teachapp.recording.standing import REMOVAL_EVENT_KIND, removal_text
 from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
 
 if TYPE_CHECKING:  # the safety package may not exist yet; only its API is used
@@ -304,13 +305,16 @@ class ControlLoop:
     def remove_last_waypoint(self) -> int | None:
         """Withdraw the last waypoint still standing; returns its index (None if there is none).
 
-        The recording keeps it; a ``waypoint_removed`` event says it no longer counts.
+        The recording keeps it; a ``waypoint_removed`` event with ``removed_waypoint_index``
+        says it no longer counts (a recorder writes the index as a ``WaypointRemoval``).
         """
         if not self.waypoints:
             return None
         wp = self.waypoints.pop()
         t_ns = self._last_state.t_ns if self._last_state is not None else wp.t_ns
-        self._emit(EventLevel.INFO, "waypoint_removed", f"waypoint {wp.index} removed", t_ns)
+        self._emit_record(
+            EventRecord(t_ns, EventLevel.INFO, REMOVAL_EVENT_KIND, removal_text(wp.index), wp.index)
+        )
         return wp.index
 
     # --- events -------------------------------------------------------------------------------

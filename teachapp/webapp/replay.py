@@ -7,15 +7,15 @@ Example::
 The robot, the zone circles, the arrows and the waypoints are drawn exactly as recorded, by the
 same :class:`teachapp.webapp.scene.RobotScene` as the live page, from the recording's own URDF
 (``/robot_description``) and parameters. Waypoints appear when they were marked and disappear
-when a ``waypoint_removed`` event withdrew them.
+when they were withdrawn (:func:`teachapp.recording.standing.standing_waypoints`).
 """
 
 from __future__ import annotations
 
 import bisect
-import re
 import threading
 import time
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +24,7 @@ import viser
 from teachapp.errors import RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
+from teachapp.recording.standing import WaypointRemoval, standing_waypoints
 from teachapp.webapp.app import set_initial_camera
 from teachapp.webapp.gui import legend_markdown
 from teachapp.webapp.robot_model import urdf_from_text, view_urdf
@@ -31,14 +32,17 @@ from teachapp.webapp.scene import MODE_LABELS, RobotScene
 
 PLAY_RATE_HZ = 30.0  # [Hz] frames drawn while playing
 SPEEDS = ("0.25", "0.5", "1", "2", "4")
-_REMOVED = re.compile(r"waypoint (\d+) removed")
 
 
 class Timeline:
     """A recording as a function of playback time t [s] (0 = first tick)."""
 
     def __init__(
-        self, ticks: list[TickRecord], waypoints: list[WaypointRecord], events: list[EventRecord]
+        self,
+        ticks: list[TickRecord],
+        waypoints: list[WaypointRecord],
+        events: list[EventRecord],
+        removals: Sequence[WaypointRemoval],
     ) -> None:
         if not ticks:
             raise RecordingError("the recording has no ticks: nothing to replay")
@@ -47,12 +51,8 @@ class Timeline:
         self._t_ns = [t.t_ns for t in ticks]
         self.waypoints = sorted(waypoints, key=lambda w: w.t_ns)
         self.events = sorted(events, key=lambda e: e.t_ns)
-        self._removed: list[tuple[int, int]] = []  # (t_ns, index)
-        for e in self.events:
-            if e.kind == "waypoint_removed":
-                m = _REMOVED.search(e.text)
-                if m:
-                    self._removed.append((e.t_ns, int(m.group(1))))
+        self.removals = list(removals)
+        """The withdrawals (``LoadedRecording.removals``)."""
 
     @property
     def duration_s(self) -> float:
@@ -67,8 +67,7 @@ class Timeline:
     def waypoints_at(self, t_s: float) -> list[WaypointRecord]:
         """Waypoints marked at or before ``t_s`` and not withdrawn by then."""
         t_ns = self.t0_ns + round(t_s * 1e9)
-        removed = {i for (tr, i) in self._removed if tr <= t_ns}
-        return [w for w in self.waypoints if w.t_ns <= t_ns and w.index not in removed]
+        return standing_waypoints(self.waypoints, self.removals, until_t_ns=t_ns)
 
     def events_at(self, t_s: float, n: int = 5) -> list[EventRecord]:
         """The last ``n`` events at or before ``t_s``."""
@@ -91,7 +90,7 @@ def scene_for_recording(server: viser.ViserServer, rec: object) -> tuple[RobotSc
 
     if not isinstance(rec, LoadedRecording):  # pragma: no cover - defensive
         raise TypeError("expected a LoadedRecording")
-    timeline = Timeline(rec.ticks, rec.waypoints, rec.events)
+    timeline = Timeline(rec.ticks, rec.waypoints, rec.events, rec.removals)
     try:
         desc = rec.description()
     except RecordingError:
