@@ -7,6 +7,7 @@ at tick ``i``, so a round trip that mixes up fields, ticks or units shows.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 
@@ -73,3 +74,51 @@ def synthetic_waypoint(index: int, t_ns: int) -> WaypointRecord:
 
 def synthetic_event(t_ns: int, n: int) -> EventRecord:
     return EventRecord(t_ns, EventLevel.INFO, "mode", f"synthetic event {n}")
+
+
+def format_1_copy(source: Path, target: Path) -> Path:
+    """A copy of ``source`` as a format-1 recording (before a withdrawn waypoint's index was a
+    field): every record but the ``/teach/waypoint_removals`` channel and its messages, and
+    ``format_version`` ``1``. What is left of a withdrawal is the ``waypoint_removed`` event's
+    text, as in the files that version wrote. For tests of the old-file reader path."""
+    from mcap.reader import make_reader
+    from mcap.writer import CompressionType
+    from mcap.writer import Writer as McapWriter
+
+    from teachapp.recording.metadata import META_SESSION
+    from teachapp.recording.topics import PROFILE, TOPIC_WAYPOINT_REMOVALS
+
+    with open(source, "rb") as src, open(target, "xb") as dst:
+        reader = make_reader(src)
+        summary = reader.get_summary()
+        assert summary is not None, f"{source} is not a finished recording"
+        writer = McapWriter(dst, compression=CompressionType.ZSTD)
+        writer.start(profile=PROFILE, library="teachapp format 1 (synthetic)")
+        for record in reader.iter_metadata():
+            values = dict(record.metadata)
+            if record.name == META_SESSION:
+                values["format_version"] = "1"
+            writer.add_metadata(record.name, values)
+        schema_ids = {
+            sid: writer.register_schema(s.name, s.encoding, s.data)
+            for sid, s in summary.schemas.items()
+            if s.name != "teachapp_msgs/msg/WaypointRemoval"
+        }
+        channel_ids = {
+            cid: writer.register_channel(
+                c.topic, c.message_encoding, schema_ids[c.schema_id], dict(c.metadata)
+            )
+            for cid, c in summary.channels.items()
+            if c.topic != TOPIC_WAYPOINT_REMOVALS
+        }
+        for _, channel, message in reader.iter_messages(log_time_order=True):
+            if channel.id in channel_ids:
+                writer.add_message(
+                    channel_ids[channel.id],
+                    log_time=message.log_time,
+                    data=message.data,
+                    publish_time=message.publish_time,
+                    sequence=message.sequence,
+                )
+        writer.finish()
+    return Path(target)
