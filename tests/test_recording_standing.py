@@ -109,12 +109,10 @@ def test_the_index_is_a_field_of_the_file(taught: Path) -> None:
     waypoint, decoded here with the definition embedded in the file (mcap_ros2, not ours)."""
     with open(taught, "rb") as f:
         reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        decoded = [
-            (schema.name, message.log_time, m.index, m.header.stamp.sec)
-            for schema, _, message, m in reader.iter_decoded_messages(
-                topics=[TOPIC_WAYPOINT_REMOVALS]
-            )
-        ]
+        decoded = []
+        for schema, _, message, m in reader.iter_decoded_messages(topics=[TOPIC_WAYPOINT_REMOVALS]):
+            assert schema is not None
+            decoded.append((schema.name, message.log_time, m.index, m.header.stamp.sec))
     assert [(name, index) for name, _, index, _ in decoded] == [
         ("teachapp_msgs/msg/WaypointRemoval", 2),
         ("teachapp_msgs/msg/WaypointRemoval", 3),

@@ -25,6 +25,7 @@ from teachapp.errors import RecordingError, RobotError, SafetyFault
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.reader import load_recording
 from teachapp.robot.sim import SimConfig, SimulatedChimera
+from teachapp.runtime.control_protocol import StartRecording, Waypoints, ZeroBias
 from teachapp.webapp.session import TeachSession, serve_default_params
 
 SERVER_SCRIPT = textwrap.dedent(
@@ -153,19 +154,21 @@ def test_control_process_killed_calls_fail_and_part_file_remains(tmp_path: Path)
 
 def test_errors_cross_the_boundary(tmp_path: Path) -> None:
     """A command's own exception reaches the caller with its type and message: a second
-    recording (RecordingError) and zeroing with the hand on the tool (SafetyFault)."""
+    recording (RecordingError) and zeroing with the hand on the tool (SafetyFault); what is not
+    a command is refused by name (RobotError) and the process goes on answering."""
     session = TeachSession(RobotDescription(), serve_default_params(), recordings_dir=tmp_path)
     session.start()
     try:
         session.start_recording("one")
         with pytest.raises(RecordingError, match="already recording"):
-            session.process.call("start_recording", tmp_path / "two.mcap", "", "")
+            session.process.call(StartRecording(tmp_path / "two.mcap", "", ""))
         tick = wait_tick(session)
         session.set_hand_target(np.array(tick.tcp_position_world_m), None)
         with pytest.raises(SafetyFault, match="release the hand"):
-            session.process.call("zero_bias")
-        with pytest.raises(RobotError, match="unknown control command"):
-            session.process.call("self_destruct")
+            session.process.call(ZeroBias())
+        with pytest.raises(RobotError, match="unknown control command 'self_destruct'"):
+            session.process.call("self_destruct")  # type: ignore[arg-type]
+        assert session.process.call(Waypoints()) == []  # and the process still answers
     finally:
         session.close()
     assert (tmp_path / "one.mcap").exists()

@@ -2,7 +2,9 @@
 
 :func:`control_process_main` builds a :class:`_Host` (backend, simulated hand, supervisor,
 control loop, real-time runner), reports "ready" and then serves the web server's messages on
-its command thread until told to shut down or the pipe closes. A :class:`_Forwarder` on the
+its command thread until told to shut down or the pipe closes. Each command of
+:mod:`teachapp.runtime.control_protocol` has one handler in :data:`HANDLERS`, a table checked
+when this module is imported. A :class:`_Forwarder` on the
 control thread queues every N-th tick and every event and waypoint for the feeder thread, which
 pickles and sends them; the control thread never waits for the pipe.
 """
@@ -26,7 +28,35 @@ from teachapp.control.params import ControllerParams
 from teachapp.errors import RobotError, SafetyFault
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend
-from teachapp.runtime.process import CALL_TIMEOUT_S, FORWARD_QUEUE, ControlSpec, TickStatus
+from teachapp.runtime.control_protocol import (
+    CALL_TIMEOUT_S,
+    FORWARD_QUEUE,
+    Array,
+    Bias,
+    Command,
+    ControlSpec,
+    Grab,
+    Halt,
+    Halted,
+    LastTick,
+    LogEvent,
+    MarkWaypoint,
+    RecentEvents,
+    RemoveLastWaypoint,
+    ResetProtectiveStop,
+    ResetStats,
+    SetParams,
+    Shutdown,
+    StartRecording,
+    Stats,
+    StopRecording,
+    TickStatus,
+    Waypoints,
+    ZeroBias,
+    check_command,
+    check_handlers,
+)
+from teachapp.runtime.realtime import JitterStats
 
 
 class _Forwarder:
@@ -137,7 +167,7 @@ class _Host:
         """Finish the recording, stop the robot, stop the threads."""
         path: Path | None = None
         with contextlib.suppress(Exception):
-            path = self.cmd_stop_recording()
+            path = self.stop_recording()
         self.hand.release()
         with contextlib.suppress(Exception):
             self.runner.stop()
@@ -148,31 +178,31 @@ class _Host:
             self._feeder.join(2.0)
         return path
 
-    # --- commands (``ControlProcess.call(name, ...)`` runs ``cmd_<name>``) ----------------------
-    def cmd_halt(self) -> None:
+    # --- commands: one handler per command of :mod:`~teachapp.runtime.control_protocol` --------
+    def _halt(self, cmd: Halt) -> None:
         self.on_control(lambda loop: loop.halt())
 
-    def cmd_halted(self) -> bool:
+    def _halted(self, cmd: Halted) -> bool:
         halted: bool = self.on_control(lambda loop: loop.halted)
         return halted
 
-    def cmd_grab(self) -> None:
+    def _grab(self, cmd: Grab) -> None:
         """The operator takes the hand: undo an operator stop."""
         self.on_control(lambda loop: loop.resume() if loop.halted else None)
 
-    def cmd_reset_protective_stop(self) -> None:
+    def _reset_protective_stop(self, cmd: ResetProtectiveStop) -> None:
         self.on_control(lambda loop: (loop.reset_protective_stop(), loop.resume()))
 
-    def cmd_set_params(self, params: ControllerParams) -> ControllerParams:
+    def _set_params(self, cmd: SetParams) -> ControllerParams:
         def run(loop: Any) -> ControllerParams:
-            loop.set_params(params)
+            loop.set_params(cmd.params)
             p: ControllerParams = loop.params
             return p
 
         result: ControllerParams = self.on_control(run)
         return result
 
-    def cmd_zero_bias(self) -> EventRecord:
+    def _zero_bias(self, cmd: ZeroBias) -> EventRecord:
         if self.hand.holding:
             raise SafetyFault("release the hand before zeroing the force-torque sensor")
 
@@ -191,55 +221,55 @@ class _Host:
         event: EventRecord = self.on_control(run)
         return event
 
-    def cmd_log_event(self, kind: str, text: str, level: int) -> EventRecord:
+    def _log_event(self, cmd: LogEvent) -> EventRecord:
         """An event from the web server (e.g. the operator's browser was lost), stamped with the
         control clock, to every sink (a recording keeps it)."""
 
         def run(loop: Any) -> EventRecord:
             t_ns = loop.last_tick.t_ns if loop.last_tick is not None else 0
-            event = EventRecord(t_ns=t_ns, level=EventLevel(level), kind=kind, text=text)
+            event = EventRecord(t_ns=t_ns, level=cmd.level, kind=cmd.kind, text=cmd.text)
             loop.emit_event(event)
             return event
 
         event: EventRecord = self.on_control(run)
         return event
 
-    def cmd_bias(self) -> np.ndarray | None:
+    def _bias(self, cmd: Bias) -> Array | None:
         bias = getattr(self.supervisor, "bias_sensor", None)
         return None if bias is None else np.array(bias, dtype=float)
 
-    def cmd_mark_waypoint(self, label: str) -> WaypointRecord:
-        wp: WaypointRecord = self.on_control(lambda loop: loop.mark_waypoint(label))
+    def _mark_waypoint(self, cmd: MarkWaypoint) -> WaypointRecord:
+        wp: WaypointRecord = self.on_control(lambda loop: loop.mark_waypoint(cmd.label))
         return wp
 
-    def cmd_remove_last_waypoint(self) -> int | None:
+    def _remove_last_waypoint(self, cmd: RemoveLastWaypoint) -> int | None:
         index: int | None = self.on_control(lambda loop: loop.remove_last_waypoint())
         return index
 
-    def cmd_waypoints(self) -> list[WaypointRecord]:
+    def _waypoints(self, cmd: Waypoints) -> list[WaypointRecord]:
         wps: list[WaypointRecord] = self.on_control(lambda loop: list(loop.waypoints))
         return wps
 
-    def cmd_recent_events(self) -> list[EventRecord]:
+    def _recent_events(self, cmd: RecentEvents) -> list[EventRecord]:
         events: list[EventRecord] = self.on_control(lambda loop: list(loop.recent_events))
         return events
 
-    def cmd_last_tick(self) -> TickRecord | None:
+    def _last_tick(self, cmd: LastTick) -> TickRecord | None:
         tick: TickRecord | None = self.on_control(lambda loop: loop.last_tick)
         return tick
 
-    def cmd_start_recording(self, path: Path, task: str, note: str) -> Path:
+    def _start_recording(self, cmd: StartRecording) -> Path:
         from teachapp.errors import RecordingError
         from teachapp.recording.writer import DemoRecorder
 
         if self.recorder is not None:
             raise RecordingError("already recording")
         recorder = DemoRecorder.create(
-            path,
+            cmd.path,
             description=self.spec.desc,
             params=self.loop.params,
-            task=task,
-            note=note,
+            task=cmd.task,
+            note=cmd.note,
             rate_hz=None,  # every tick
         )
         try:
@@ -248,9 +278,12 @@ class _Host:
             recorder.close()
             raise
         self.recorder = recorder
-        return Path(path)
+        return Path(cmd.path)
 
-    def cmd_stop_recording(self) -> Path | None:
+    def _stop_recording(self, cmd: StopRecording) -> Path | None:
+        return self.stop_recording()
+
+    def stop_recording(self) -> Path | None:
         recorder, self.recorder = self.recorder, None
         if recorder is None:
             return None
@@ -259,11 +292,14 @@ class _Host:
         final: Path = recorder.close()
         return final
 
-    def cmd_stats(self) -> Any:
+    def _stats(self, cmd: Stats) -> JitterStats:
         return self.runner.stats()
 
-    def cmd_reset_stats(self) -> None:
+    def _reset_stats(self, cmd: ResetStats) -> None:
         self.runner.reset_stats()
+
+    def _shutdown(self, cmd: Shutdown) -> Path | None:
+        return self.shutdown()
 
     # --- the command thread -------------------------------------------------------------------
     def serve(self) -> Path | None:
@@ -289,12 +325,12 @@ class _Host:
                 elif kind == "release":
                     self.hand.release()
                 elif kind == "call":
-                    _, req, name, args = msg
-                    if name == "shutdown":
+                    _, req, command = msg
+                    if isinstance(command, Shutdown):
                         path = self.shutdown()
                         self._reply(req, True, path)
                         return path
-                    self._run(req, name, args)
+                    self._run(req, command)
             elif not lost and now - self.last_message_s > self.spec.watchdog_s:
                 lost = True
                 self._server_lost(now - self.last_message_s)
@@ -303,13 +339,10 @@ class _Host:
                 with contextlib.suppress(OSError, ValueError):
                     self.send(("error", f"control thread stopped: {self.runner.error!r}"))
 
-    def _run(self, req: int, name: str, args: tuple[Any, ...]) -> None:
-        fn = getattr(self, f"cmd_{name}", None)
-        if fn is None:
-            self._reply(req, False, RobotError(f"unknown control command {name!r}"))
-            return
+    def _run(self, req: int, command: object) -> None:
         try:
-            self._reply(req, True, fn(*args))
+            cmd = check_command(command)
+            self._reply(req, True, HANDLERS[type(cmd)](self, cmd))
         except Exception as exc:
             self._reply(req, False, exc)
 
@@ -339,6 +372,30 @@ class _Host:
 
         with contextlib.suppress(Exception):
             self.on_control(run)
+
+
+HANDLERS: dict[type[Command[Any]], Callable[[_Host, Any], Any]] = {
+    Halt: _Host._halt,
+    Halted: _Host._halted,
+    Grab: _Host._grab,
+    ResetProtectiveStop: _Host._reset_protective_stop,
+    SetParams: _Host._set_params,
+    ZeroBias: _Host._zero_bias,
+    LogEvent: _Host._log_event,
+    Bias: _Host._bias,
+    MarkWaypoint: _Host._mark_waypoint,
+    RemoveLastWaypoint: _Host._remove_last_waypoint,
+    Waypoints: _Host._waypoints,
+    RecentEvents: _Host._recent_events,
+    LastTick: _Host._last_tick,
+    StartRecording: _Host._start_recording,
+    StopRecording: _Host._stop_recording,
+    Stats: _Host._stats,
+    ResetStats: _Host._reset_stats,
+    Shutdown: _Host._shutdown,
+}
+"""Command → handler; checked now, at import (:func:`check_handlers`)."""
+check_handlers(HANDLERS)
 
 
 def control_process_main(spec: ControlSpec, conn: Connection) -> None:

@@ -4,7 +4,7 @@ Data flow::
 
     web server process                                control process (real-time when allowed)
     ───────────────────────────────                    ─────────────────────────────────────────
-    ControlProcess.call("mark_waypoint") ──────pipe──▶ command thread ─▶ runner.submit(...) ─┐
+    ControlProcess.call(MarkWaypoint(…)) ──────pipe──▶ command thread ─▶ runner.submit(...) ─┐
     ControlProcess.send_hand(pose) / release ──pipe──▶ command thread ─▶ SpringHand (the sim) │
     heartbeat thread, every 0.1 s ─────────────pipe──▶ command thread (watchdog)              │
                                                                                               ▼
@@ -32,7 +32,10 @@ Nothing is lost when something breaks:
   :attr:`ControlProcess.error` says why; a recording it was writing is left as ``.part`` for
   ``teachapp recover``.
 
-The control process's side is :mod:`teachapp.runtime.control_host`. The backend is built *in*
+The control process's side is :mod:`teachapp.runtime.control_host`; what the two say to each
+other (the spec, the tick status, one typed class per command) is
+:mod:`teachapp.runtime.control_protocol`, which both import; the host never imports this
+module (no cycle). The backend is built *in*
 the control process by ``ControlSpec.backend_factory(desc)`` (default:
 the simulated CHIMERA), which is where a real robot's connection (RTDE, the MiR's API) belongs.
 """
@@ -46,62 +49,42 @@ import threading
 from collections.abc import Callable
 from concurrent.futures import Future
 from concurrent.futures import TimeoutError as FutureTimeout
-from dataclasses import dataclass, field
 from multiprocessing.connection import Connection
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 
-from teachapp.control.params import ControllerParams
 from teachapp.errors import RobotError
-from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
-from teachapp.robot.backend import RobotBackend
-from teachapp.safety.config import SafetyConfig
+from teachapp.runtime.control_protocol import (
+    CALL_TIMEOUT_S,
+    CLOSE_TIMEOUT_S,
+    FORWARD_QUEUE,
+    HEARTBEAT_S,
+    START_TIMEOUT_S,
+    WATCHDOG_S,
+    BackendFactory,
+    Command,
+    ControlSpec,
+    Shutdown,
+    TickStatus,
+    check_command,
+)
 
-START_TIMEOUT_S = 60.0  # [s] longest wait for the control process to report ready
-CALL_TIMEOUT_S = 2.0  # [s] longest wait for a call's reply
-CLOSE_TIMEOUT_S = 10.0  # [s] longest wait for an orderly shutdown (finishing a recording)
-HEARTBEAT_S = 0.1  # [s] period of the server's heartbeat
-WATCHDOG_S = 0.5  # [s] silence of the server after which the hand is let go and the robot halted
-FORWARD_QUEUE = 2000  # records waiting for the feeder thread; more are dropped (and counted)
-
-BackendFactory = Callable[[RobotDescription], RobotBackend]
-
-
-@dataclass(frozen=True)
-class ControlSpec:
-    """What the control process builds (pickled to it, so every field must pickle)."""
-
-    desc: RobotDescription
-    params: ControllerParams
-    rate_hz: float = 500.0
-    """Control rate [Hz]."""
-    backend_factory: BackendFactory | None = None
-    """``factory(desc) -> RobotBackend``, a picklable callable (a module-level function or a
-    ``functools.partial``); None: :class:`teachapp.robot.sim.SimulatedChimera`."""
-    safety: SafetyConfig | None = field(default_factory=SafetyConfig)
-    """The safety supervisor's configuration; None: no supervisor (tests only)."""
-    forward_every: int = 10
-    """Every N-th tick goes to the server (500 Hz / 10 = 50 Hz for the view); events and
-    waypoints always."""
-    realtime: bool = True
-    """Ask for SCHED_FIFO (best effort, :mod:`teachapp.runtime.priority`)."""
-    watchdog_s: float = WATCHDOG_S
-    """[s] server silence after which the hand is released and the robot halted."""
-
-
-@dataclass(frozen=True, slots=True)
-class TickStatus:
-    """Sent with each forwarded tick."""
-
-    n_ticks: int
-    """Control ticks run so far."""
-    halted: bool
-    """The operator stop is on."""
-    dropped: int
-    """Records the feeder dropped so far (a server that did not keep up)."""
+__all__ = [
+    "CALL_TIMEOUT_S",
+    "CLOSE_TIMEOUT_S",
+    "FORWARD_QUEUE",
+    "HEARTBEAT_S",
+    "START_TIMEOUT_S",
+    "WATCHDOG_S",
+    "BackendFactory",
+    "ControlProcess",
+    "ControlSpec",
+    "TickStatus",
+]
+R = TypeVar("R")
 
 
 class ControlProcess:
@@ -194,7 +177,7 @@ class ControlProcess:
         path: Path | None = None
         try:
             if self.alive:
-                path = self.call("shutdown", timeout_s=timeout_s)
+                path = self.call(Shutdown(), timeout_s=timeout_s)
         except RobotError:
             pass
         finally:
@@ -240,29 +223,32 @@ class ControlProcess:
         """Let go of the hand; fire and forget."""
         self._send(("release",))
 
-    def call_async(self, name: str, *args: Any) -> Future[Any]:
-        """Ask the control process to run command ``name`` (``cmd_<name>`` of
-        :mod:`teachapp.runtime.control_host`); the reply's Future."""
-        fut: Future[Any] = Future()
+    def call_async(self, command: Command[R]) -> Future[R]:
+        """Ask the control process to run ``command`` (a command of
+        :mod:`teachapp.runtime.control_protocol`); the reply's Future. Anything else is refused
+        here, before it is sent (RobotError)."""
+        check_command(command)
+        fut: Future[R] = Future()
         req = next(self._ids)
         with self._pending_lock:
             self._pending[req] = fut
         try:
-            self._send(("call", req, name, args))
+            self._send(("call", req, command))
         except RobotError:
             with self._pending_lock:
                 self._pending.pop(req, None)
             raise
         return fut
 
-    def call(self, name: str, *args: Any, timeout_s: float = CALL_TIMEOUT_S) -> Any:
+    def call(self, command: Command[R], *, timeout_s: float = CALL_TIMEOUT_S) -> R:
         """:meth:`call_async` and wait; the command's exception is raised here."""
-        fut = self.call_async(name, *args)
+        fut = self.call_async(command)
         try:
             return fut.result(timeout=timeout_s)
         except FutureTimeout:
             raise RobotError(
-                f"the control process did not answer {name!r} within {timeout_s:g} s"
+                f"the control process did not answer {type(command).__name__} "
+                f"within {timeout_s:g} s"
             ) from None
 
     def _fail_pending(self, why: str) -> None:

@@ -31,10 +31,30 @@ from numpy.typing import NDArray
 from teachapp.control.params import ControllerParams, GuardProfileName, load_params
 from teachapp.errors import RecordingError, TeachappError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.recording.records import EventLevel, EventRecord, WaypointRecord
+from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend
 from teachapp.robot.operator import SpringHand
-from teachapp.runtime.process import ControlProcess, ControlSpec, TickStatus
+from teachapp.runtime.control_protocol import (
+    Bias,
+    ControlSpec,
+    Grab,
+    Halt,
+    Halted,
+    LastTick,
+    LogEvent,
+    MarkWaypoint,
+    RemoveLastWaypoint,
+    ResetProtectiveStop,
+    ResetStats,
+    SetParams,
+    StartRecording,
+    Stats,
+    StopRecording,
+    TickStatus,
+    Waypoints,
+    ZeroBias,
+)
+from teachapp.runtime.process import ControlProcess
 from teachapp.runtime.realtime import JitterStats
 from teachapp.safety.config import SafetyConfig
 from teachapp.webapp.snapshot import ViewSink
@@ -213,26 +233,25 @@ class TeachSession:
 
     def grab_hand(self) -> None:
         """The operator takes the hand: undo an operator stop (the robot may move again)."""
-        self.process.call("grab")
+        self.process.call(Grab())
 
     def stop(self) -> None:
         """Operator stop: release the hand and halt the robot (until the hand is grabbed again
         or P is pressed). Never raises: a control process that is gone does not move anything."""
         self.hand.release()
         try:
-            self.process.call("halt")
+            self.process.call(Halt())
         except Exception:
             pass
 
     @property
     def halted(self) -> bool:
         """The operator stop is on (asked of the control loop now)."""
-        halted: bool = self.process.call("halted")
-        return halted
+        return self.process.call(Halted())
 
     def reset_protective_stop(self) -> None:
         """Clear a protective stop and an operator stop."""
-        self.process.call("reset_protective_stop")
+        self.process.call(ResetProtectiveStop())
 
     # --- parameters -----------------------------------------------------------------------
     @property
@@ -242,14 +261,13 @@ class TeachSession:
 
     def set_params(self, params: ControllerParams) -> None:
         """Apply validated parameters from the next tick on."""
-        self._params = self.process.call("set_params", params)
+        self._params = self.process.call(SetParams(params))
 
     # --- events ---------------------------------------------------------------------------
     def log_event(self, kind: str, text: str, level: EventLevel = EventLevel.WARN) -> EventRecord:
         """Record an event of the web side (``operator_lost``, …) with the control clock's time
         stamp: it reaches every sink of the loop, so a running recording keeps it."""
-        event: EventRecord = self.process.call("log_event", kind, text, int(level))
-        return event
+        return self.process.call(LogEvent(kind, text, EventLevel(level)))
 
     # --- force-torque sensor ---------------------------------------------------------------
     def zero_ft_bias(self) -> EventRecord:
@@ -263,45 +281,39 @@ class TeachSession:
 
         if self.hand.holding:
             raise SafetyFault("release the hand before zeroing the force-torque sensor")
-        event: EventRecord = self.process.call("zero_bias")
-        return event
+        return self.process.call(ZeroBias())
 
     @property
     def bias_sensor(self) -> Array | None:
         """The bias the supervisor removes, in Σ_S [N, N·m], or None without a supervisor."""
-        bias: Array | None = self.process.call("bias")
-        return bias
+        return self.process.call(Bias())
 
     # --- waypoints ------------------------------------------------------------------------
     def mark_waypoint(self, label: str = "") -> WaypointRecord:
         """Store the current pose as a waypoint (on the control thread, between two ticks)."""
-        wp: WaypointRecord = self.process.call("mark_waypoint", label)
-        return wp
+        return self.process.call(MarkWaypoint(label))
 
     def remove_last_waypoint(self) -> int | None:
         """Withdraw the last waypoint (an event); its index, or None if there is none."""
-        index: int | None = self.process.call("remove_last_waypoint")
-        return index
+        return self.process.call(RemoveLastWaypoint())
 
     @property
     def waypoints(self) -> list[WaypointRecord]:
         """Waypoints marked and not removed."""
-        wps: list[WaypointRecord] = self.process.call("waypoints")
-        return wps
+        return self.process.call(Waypoints())
 
-    def last_tick(self) -> Any:
+    def last_tick(self) -> TickRecord | None:
         """The control loop's latest tick, fetched now (the view's may be up to 10 ticks old)."""
-        return self.process.call("last_tick")
+        return self.process.call(LastTick())
 
     # --- timing ---------------------------------------------------------------------------
     def stats(self) -> JitterStats:
         """The control thread's jitter statistics."""
-        stats: JitterStats = self.process.call("stats")
-        return stats
+        return self.process.call(Stats())
 
     def reset_stats(self) -> None:
         """Restart the jitter statistics (so that start-up is not measured)."""
-        self.process.call("reset_stats")
+        self.process.call(ResetStats())
 
     # --- recording ------------------------------------------------------------------------
     @property
@@ -320,7 +332,7 @@ class TeachSession:
             name = task.strip() or default_task_name()
             self.recordings_dir.mkdir(parents=True, exist_ok=True)
             path = safe_recording_path(self.recordings_dir, name)
-            self.process.call("start_recording", path, task.strip(), note)
+            self.process.call(StartRecording(path, task.strip(), note))
             self._recording_path = path
             return path
 
@@ -330,5 +342,4 @@ class TeachSession:
             if self._recording_path is None:
                 return None
             self._recording_path = None
-            final: Path | None = self.process.call("stop_recording", timeout_s=10.0)
-            return final
+            return self.process.call(StopRecording(), timeout_s=10.0)
