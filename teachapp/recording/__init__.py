@@ -6,7 +6,8 @@
 - ``recover``   a .part or truncated file → a finished file
 - ``paths``     safe, unique recording names; leftover .part files
 - ``info``      the fast overview of ``teachapp info`` (summary and index)
-- ``export``    waypoints as JSON, CSV, URScript
+- ``standing``  which waypoints stand (withdrawn ones out): one rule for every reader
+- ``export``    the standing waypoints as JSON or CSV
 - ``rosbag2``   an optional rosbag2 metadata.yaml
 - ``metadata``  the metadata records (names, the ones a recording starts with)
 - ``tick_encoding``  the per-tick messages encoded fast (templates, packed tick, TickEncoder)
