@@ -1,8 +1,9 @@
 """What the web server and the control process say to each other: one typed definition each.
 
-Both sides import this module and nothing of each other (:mod:`teachapp.runtime.process` is the
-server's side, :mod:`teachapp.runtime.control_host` the control process's). A command is a
-frozen dataclass whose base names its reply type::
+Both sides import this module (:mod:`teachapp.runtime.process` is the server's side,
+:mod:`teachapp.runtime.control_host` the control process's); the host imports nothing of the
+server's side, so there is no import cycle. A command is a frozen dataclass whose base names
+its reply type::
 
     @dataclass(frozen=True)
     class MarkWaypoint(Command[WaypointRecord]):

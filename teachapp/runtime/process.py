@@ -72,7 +72,7 @@ from teachapp.runtime.control_protocol import (
     check_command,
 )
 
-__all__ = [
+__all__ = [  # re-exported: they were defined here before control_protocol
     "CALL_TIMEOUT_S",
     "CLOSE_TIMEOUT_S",
     "FORWARD_QUEUE",
