@@ -41,6 +41,7 @@ from teachapp.runtime.control_protocol import (
     LastTick,
     LogEvent,
     MarkWaypoint,
+    ReadyReport,
     RecentEvents,
     RemoveLastWaypoint,
     ResetProtectiveStop,
@@ -421,7 +422,7 @@ def control_process_main(spec: ControlSpec, conn: Connection) -> None:
         with contextlib.suppress(OSError, ValueError):
             conn.send(("fatal", f"{exc}" if str(exc) else repr(exc)))
         return
-    conn.send(("ready", {"priority": priority, "params": host.loop.params}))
+    conn.send(("ready", ReadyReport(priority=priority, params=host.loop.params)))
     try:
         host.serve()
     finally:

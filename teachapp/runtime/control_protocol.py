@@ -86,6 +86,17 @@ class TickStatus:
     """Records the feeder dropped so far (a server that did not keep up)."""
 
 
+@dataclass(frozen=True, slots=True)
+class ReadyReport:
+    """What the control process reports once it runs."""
+
+    priority: str
+    """The control thread's scheduling, as :func:`teachapp.runtime.priority.set_fifo_priority`
+    reports it (real-time or why not)."""
+    params: ControllerParams
+    """The controller parameters in force."""
+
+
 # --- commands ---------------------------------------------------------------------------------
 
 COMMANDS: dict[str, type[Command[Any]]] = {}

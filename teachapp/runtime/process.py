@@ -67,6 +67,7 @@ from teachapp.runtime.control_protocol import (
     BackendFactory,
     Command,
     ControlSpec,
+    ReadyReport,
     Shutdown,
     TickStatus,
     check_command,
@@ -116,8 +117,8 @@ class ControlProcess:
         self._ids = itertools.count(1)
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
-        self.info: dict[str, Any] = {}
-        """What the control process reported when ready (``priority``, ``params``)."""
+        self.info: ReadyReport | None = None
+        """What the control process reported when ready (None before)."""
         self.error: str | None = None
         """Why the control process ended or failed, if it did."""
         self.status: TickStatus | None = None
@@ -133,10 +134,12 @@ class ControlProcess:
         return self._proc is not None and self._proc.is_alive() and self.error is None
 
     # --- life cycle ---------------------------------------------------------------------------
-    def start(self, timeout_s: float = START_TIMEOUT_S) -> dict[str, Any]:
+    def start(self, timeout_s: float = START_TIMEOUT_S) -> ReadyReport:
         """Start the process; returns its ready report. Raises :class:`RobotError` if it fails
         (its own message: e.g. the backend could not connect)."""
         if self._proc is not None:
+            if self.info is None:
+                raise RobotError("the control process is still starting")
             return self.info
         from teachapp.runtime.control_host import control_process_main
 
@@ -159,10 +162,10 @@ class ControlProcess:
         except RobotError:
             self._reap()
             raise
-        if kind != "ready":
+        if kind != "ready" or not isinstance(payload, ReadyReport):
             self._reap()
             raise RobotError(str(payload))
-        self.info = dict(payload)
+        self.info = payload
         for name, target in (("receiver", self._receive), ("heartbeat", self._beat)):
             t = threading.Thread(target=target, name=f"teachapp-control-{name}", daemon=True)
             t.start()

@@ -193,8 +193,8 @@ class TeachSession:
         if self._started:
             return
         info = self.process.start()
-        self._params = info.get("params", self._params)
-        self.realtime_priority = str(info.get("priority", ""))
+        self._params = info.params
+        self.realtime_priority = info.priority
         self._started = True
 
     def close(self) -> Path | None:
