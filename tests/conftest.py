@@ -1,8 +1,16 @@
 """Shared test configuration.
 
 - matplotlib draws off-screen (Agg).
-- hypothesis: no per-example deadline (the machine is shared and noisy); under CI=true the
-  examples are derandomised so a CI run is reproducible.
+- hypothesis: no per-example deadline (the machine is shared and noisy). Two profiles:
+
+  ``ci`` (selected when ``CI=true``): derandomised, so a CI run draws the same examples every
+  time and a landing never depends on luck; no example database (nothing to carry over).
+  ``default`` (local runs): randomised, failures saved in ``.hypothesis/`` and replayed first
+  on the next run; the failing example is printed with a ``@reproduce_failure`` blob.
+
+  Replay a failure: a CI failure replays exactly with ``CI=true pytest tests/test_x.py::test_y``;
+  a local one is replayed by re-running the test (the database), or by pasting the printed
+  ``@reproduce_failure(...)`` decorator; ``pytest --hypothesis-seed=N`` pins a local run.
 """
 
 from __future__ import annotations
@@ -11,17 +19,34 @@ import os
 
 os.environ.setdefault("MPLBACKEND", "Agg")
 
+import pytest
 from hypothesis import HealthCheck, settings
 
 settings.register_profile(
     "default",
     deadline=None,
+    print_blob=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
 settings.register_profile(
     "ci",
     deadline=None,
     derandomize=True,
+    database=None,
+    print_blob=True,
     suppress_health_check=[HealthCheck.too_slow],
 )
-settings.load_profile("ci" if os.environ.get("CI") == "true" else "default")
+PROFILE = "ci" if os.environ.get("CI") == "true" else "default"
+settings.load_profile(PROFILE)
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    """Say which hypothesis profile runs, and how to replay a failure."""
+    seed = config.getoption("hypothesis_seed", default=None)
+    if PROFILE == "ci":
+        how = "derandomised (CI=true replays the same examples)"
+    elif seed is not None:
+        how = f"seed {seed} (--hypothesis-seed)"
+    else:
+        how = "randomised; failures are saved in .hypothesis/ and replayed on the next run"
+    return f"hypothesis profile {PROFILE!r}: {how}"

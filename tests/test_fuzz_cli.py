@@ -8,6 +8,7 @@ only), simulate (unknown scenarios and bad parameter files only: nothing long ru
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import pytest
@@ -26,8 +27,9 @@ text = st.text(
 )
 
 
-def _check(argv: list[str], capsys: pytest.CaptureFixture[str]) -> int:
-    """Run the CLI; any exception escaping main() fails the test (it would be a traceback)."""
+def _run(argv: list[str], capsys: pytest.CaptureFixture[str]) -> tuple[int, str]:
+    """Run the CLI in process → (exit code, stdout). Any exception escaping main() fails the
+    test (it would be a traceback); exit 2 must end stderr with exactly one error line."""
     code = main(argv)
     out, err = capsys.readouterr()
     assert "Traceback" not in out + err
@@ -36,7 +38,12 @@ def _check(argv: list[str], capsys: pytest.CaptureFixture[str]) -> int:
         lines = [line for line in err.splitlines() if line.strip()]
         errors = [line for line in lines if line.startswith("teachapp: error: ")]
         assert len(errors) == 1 and lines[-1] == errors[0], err
-    return code
+    return code, out
+
+
+def _check(argv: list[str], capsys: pytest.CaptureFixture[str]) -> int:
+    """:func:`_run`, the exit code only."""
+    return _run(argv, capsys)[0]
 
 
 @_fuzz
@@ -47,30 +54,52 @@ def test_singularity_arguments(q: str, model: str, capsys: pytest.CaptureFixture
     _check(["singularity", "--q", q, "--model", model, "--json"], capsys)
 
 
+finite = st.floats(allow_nan=False, allow_infinity=False)
+# not an angle, by construction: no comma inside, and float() refuses it or gives NaN / ±inf
+not_an_angle = st.one_of(
+    st.sampled_from(["nan", "-nan", "inf", "-inf", "Infinity", "1e400", "-1e999", "", " "]),
+    st.sampled_from(["0x10", "1;2", "one", "1.2.3", "--", "π", "1e", "1_0_", "[0]"]),
+)
+space = st.sampled_from(["", " ", "  ", "\t"])
+
+
+@_fuzz
+@given(angles=st.lists(finite, min_size=6, max_size=6), pads=st.lists(space, min_size=12))
+def test_six_finite_angles_are_read_exactly(
+    angles: list[float], pads: list[str], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Six finite numbers (shortest repr, blanks around them) → exit 0 and the JSON echoes the
+    very same six floats (the oracle is the list the text was made from, not a parser)."""
+    q = ",".join(f"{pads[2 * k]}{a!r}{pads[2 * k + 1]}" for k, a in enumerate(angles))
+    code, out = _run(["singularity", f"--q={q}", "--json"], capsys)
+    assert code == 0
+    assert json.loads(out)["q"] == angles
+
+
+@_fuzz
+@given(count=st.integers(0, 12).filter(lambda n: n != 6), data=st.data())
+def test_any_other_count_of_numbers_is_refused(
+    count: int, data: st.DataObject, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Any count of finite numbers other than six (none at all included) → exit 2, one line."""
+    angles = data.draw(st.lists(finite, min_size=count, max_size=count))
+    assert _check(["singularity", "--q=" + ",".join(map(repr, angles))], capsys) == 2
+
+
 @_fuzz
 @given(
-    values=st.lists(
-        st.one_of(
-            st.floats(allow_nan=True, allow_infinity=True).map(repr),
-            st.sampled_from(["nan", "inf", "-inf", "1e400", "", " ", "0x10", "1,2"]),
-        ),
-        min_size=0,
-        max_size=8,
-    )
+    angles=st.lists(finite, min_size=6, max_size=6),
+    bad=st.lists(st.tuples(st.integers(0, 5), not_an_angle), min_size=1, max_size=6),
 )
-def test_singularity_numbers(values: list[str], capsys: pytest.CaptureFixture[str]) -> None:
-    """Any count of numbers, NaN, infinities, overflow: a result only for six finite angles."""
-    q = ",".join(values)
-    assume(not q.startswith("-"))
-    code = _check(["singularity", "--q", q], capsys)
-    finite_six = len(values) == 6
-    if finite_six:
-        try:
-            finite_six = all(abs(float(v)) < float("inf") for v in values)
-        except ValueError:
-            finite_six = False
-    if not finite_six:
-        assert code == 2
+def test_six_fields_with_one_not_a_finite_number_are_refused(
+    angles: list[float], bad: list[tuple[int, str]], capsys: pytest.CaptureFixture[str]
+) -> None:
+    """Six fields of which at least one is NaN, ±inf, an overflow, blank or not a number →
+    exit 2 with one error line."""
+    fields = [repr(a) for a in angles]
+    for k, token in bad:
+        fields[k] = token
+    assert _check(["singularity", "--q=" + ",".join(fields)], capsys) == 2
 
 
 @_fuzz

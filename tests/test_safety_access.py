@@ -38,12 +38,27 @@ def test_generated_secrets_have_their_alphabet_and_are_distinct() -> None:
         AccessToken.generate(kind="password")  # type: ignore[arg-type]
 
 
-@given(guess=st.text(max_size=12))
-def test_check_accepts_exactly_the_secret(guess: str) -> None:
-    """check(x) is True iff x, stripped of surrounding white space, equals the secret."""
-    token = AccessToken("Ab3_x9-Q", max_failures=10**9)
-    assert token.check(guess) == (guess.strip() == "Ab3_x9-Q")
-    assert token.check("  Ab3_x9-Q\n")
+_SECRET = "Ab3_x9-Q"
+_blanks = st.text(alphabet=" \t\r\n", max_size=3)
+
+
+@given(left=_blanks, right=_blanks)
+def test_check_accepts_the_secret_with_blanks_around_it(left: str, right: str) -> None:
+    """The secret with spaces, tabs or newlines around it is accepted."""
+    assert AccessToken(_SECRET, max_failures=10**9).check(left + _SECRET + right)
+
+
+@given(guess=st.text(max_size=12), cut=st.integers(0, len(_SECRET) - 1), extra=st.text(max_size=3))
+def test_check_refuses_everything_else(guess: str, cut: int, extra: str) -> None:
+    """Text that does not hold the secret (random text, a secret with a character missing or
+    changed case, or with extra characters inside) is refused."""
+    token = AccessToken(_SECRET, max_failures=10**9)
+    if _SECRET not in guess:
+        assert not token.check(guess)
+    assert not token.check(_SECRET[:cut] + _SECRET[cut + 1 :])
+    assert not token.check(_SECRET.swapcase())
+    if extra.strip():
+        assert not token.check(_SECRET[:cut] + extra + _SECRET[cut:])
 
 
 def test_check_rejects_non_strings() -> None:
