@@ -6,33 +6,44 @@ Example::
     teachapp simulate straight-pull --out recordings/pull.mcap
     teachapp serve
 
-Each area registers its own subcommands (``kinematics_cmd``, ``simulate_cmd``,
-``recording_cmd``, ``serve_cmd``, ``bench_cmd``). Every error a user can cause is a
-:class:`teachapp.errors.TeachappError`; :func:`main` prints it as one line on stderr and exits
-with code 2, as it does for a usage error. No traceback reaches the user.
+Each area registers its own subcommands in a module of this package with a
+``register(app)`` function; :data:`COMMANDS` says which module holds which command, so that a
+run imports only the module of the command it runs (``simulate`` never loads the web view,
+matplotlib or the kinematics commands; ``--help`` and an unknown name load them all). A new
+module adds its commands to :data:`COMMANDS`.
+
+Every error a user can cause is a :class:`teachapp.errors.TeachappError` or an
+:class:`OSError` on a path they gave; :func:`main` prints it as one line on stderr and exits
+with code 2, as it does for a usage error (:mod:`teachapp.cli.boundary`). No traceback reaches
+the user.
 """
 
 from __future__ import annotations
 
+import importlib
 import sys
 
 import typer
 
 from teachapp import __version__
-from teachapp.cli import bench_cmd, kinematics_cmd, recording_cmd, serve_cmd, simulate_cmd
+from teachapp.cli.boundary import one_line, os_error_line
 from teachapp.errors import TeachappError
 
-app = typer.Typer(
-    name="teachapp",
-    help=(
-        "Teach a mobile manipulator by hand guidance: simulate, record, inspect, export.\n\n"
-        "Example: teachapp singularity --model ur10 --q 0,-1.57,1.57,0,1.57,0 --json"
-    ),
-    no_args_is_help=True,
-    add_completion=False,
-    pretty_exceptions_enable=False,
-    rich_markup_mode=None,
-)
+COMMANDS: dict[str, str] = {
+    "singularity": "kinematics_cmd",
+    "singularity-surface": "kinematics_cmd",
+    "models": "kinematics_cmd",
+    "urdf": "kinematics_cmd",
+    "simulate": "simulate_cmd",
+    "plot": "simulate_cmd",
+    "info": "recording_cmd",
+    "export": "recording_cmd",
+    "recover": "recording_cmd",
+    "replay": "recording_cmd",
+    "serve": "serve_cmd",
+    "bench": "bench_cmd",
+}
+"""Command name → the module of ``teachapp.cli`` that registers it (in ``--help`` order)."""
 
 
 def _version(value: bool) -> None:
@@ -41,7 +52,6 @@ def _version(value: bool) -> None:
         raise typer.Exit()
 
 
-@app.callback()
 def _root(
     version: bool = typer.Option(
         False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
@@ -50,20 +60,45 @@ def _root(
     """Teach a mobile manipulator by hand guidance."""
 
 
-for _module in (kinematics_cmd, simulate_cmd, recording_cmd, serve_cmd, bench_cmd):
-    _module.register(app)
+def build_app(modules: list[str] | None = None) -> typer.Typer:
+    """The ``teachapp`` Typer app with the commands of ``modules`` (all by default)."""
+    app = typer.Typer(
+        name="teachapp",
+        help=(
+            "Teach a mobile manipulator by hand guidance: simulate, record, inspect, export.\n\n"
+            "Example: teachapp singularity --model ur10 --q 0,-1.57,1.57,0,1.57,0 --json"
+        ),
+        no_args_is_help=True,
+        add_completion=False,
+        pretty_exceptions_enable=False,
+        rich_markup_mode=None,
+    )
+    app.callback()(_root)
+    for name in modules if modules is not None else list(dict.fromkeys(COMMANDS.values())):
+        importlib.import_module(f"teachapp.cli.{name}").register(app)
+    return app
+
+
+def _modules_for(argv: list[str]) -> list[str] | None:
+    """The one module the command of ``argv`` needs, or None (all) for help and unknowns."""
+    words = [a for a in argv if not a.startswith("-")]
+    if not words or words[0] not in COMMANDS or "--help" in argv[: argv.index(words[0])]:
+        return None
+    return [COMMANDS[words[0]]]
 
 
 def fail(message: str) -> None:
-    """One readable line on stderr and exit code 2."""
-    sys.stderr.write(f"teachapp: error: {message}\n")
+    """One readable line on stderr (exit code 2 is the caller's)."""
+    sys.stderr.write(f"teachapp: error: {one_line(message)}\n")
     sys.stderr.flush()
 
 
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
+    args = sys.argv[1:] if argv is None else list(argv)
     try:
-        app(args=argv, prog_name="teachapp", standalone_mode=False)
+        app = build_app(_modules_for(args))
+        app(args=args, prog_name="teachapp", standalone_mode=False)
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except typer.Abort:
@@ -73,16 +108,19 @@ def main(argv: list[str] | None = None) -> int:
         if type(exc).__name__ == "NoArgsIsHelpError":
             sys.stdout.write(exc.format_message() + "\n")
             return 0
-        fail(" ".join(exc.format_message().split()))
+        fail(exc.format_message())
         return 2
     except TeachappError as exc:
-        fail(" ".join(str(exc).split()))
+        fail(str(exc))
         return 2
     except KeyboardInterrupt:
         fail("interrupted")
         return 130
     except BrokenPipeError:
         return 0
+    except OSError as exc:  # a path the user gave: too long, not allowed, full, unreadable
+        fail(os_error_line(exc))
+        return 2
     return 0
 
 

@@ -79,6 +79,8 @@ def register(app: typer.Typer) -> None:
         path = (
             out if out is not None else safe_recording_path(Path("recordings"), scenario + suffix)
         )
+        if out is not None and (out.exists() or out.is_symlink()):
+            raise InvalidInputError(f"{out} exists; a recording is never overwritten")
         info = SCENARIOS[scenario]
         _warn_if_start_outside_ring(desc, scenario, run_params)
         recorder = DemoRecorder.create(

@@ -147,5 +147,8 @@ def draw_singularity_surface(
 
     buffer.seek(0)
     with Image.open(buffer) as image:
-        image.convert("RGB").quantize(colors=128).save(out, format="PNG", optimize=True)
+        try:
+            image.convert("RGB").quantize(colors=128).save(out, format="PNG", optimize=True)
+        except OSError as exc:  # a write error names no file (a full disk: ENOSPC)
+            raise InvalidInputError(f"cannot write {out}: {exc.strerror or exc}") from None
     return out

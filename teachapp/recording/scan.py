@@ -105,8 +105,11 @@ class ScanEnd:
 
 def check_magic(stream: IO[bytes], path: Path) -> None:
     """Raise a clear :class:`RecordingError` for an empty or non-MCAP file."""
-    head = stream.read(len(MCAP_MAGIC))
-    stream.seek(0)
+    try:
+        head = stream.read(len(MCAP_MAGIC))
+        stream.seek(0)
+    except OSError as exc:  # a special file (/proc/self/mem: EIO), a failing disk
+        raise RecordingError(f"cannot read {path}: {exc.strerror}") from None
     if not head:
         raise RecordingError(f"{path} is empty (0 bytes): not a recording")
     if head != MCAP_MAGIC:
