@@ -49,5 +49,6 @@ def os_error_line(exc: OSError) -> str:
 
 
 def one_line(text: str) -> str:
-    """``text`` with its white space (newlines included) folded into single spaces."""
-    return " ".join(text.split())
+    """``text`` with its white space (newlines included) folded into single spaces, and each
+    word longer than :data:`_PATH_CHARS` characters (a name a user pasted) cut in the middle."""
+    return " ".join(short_path(word) for word in text.split())
