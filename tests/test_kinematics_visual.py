@@ -9,6 +9,8 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from teachapp.errors import ModelError
 from teachapp.kinematics.arm_models import ARM_MODELS, MODEL_NAMES
@@ -267,3 +269,13 @@ def test_viser_loads_the_urdf_from_a_file_and_from_package_uris(tmp_path: Path) 
             viser_urdf.update_cfg(np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0]))
     finally:
         server.stop()
+
+
+@given(st.text(alphabet=st.sampled_from("ab\"'&<>\n\r\t;#é"), max_size=16) | st.text(max_size=16))
+def test_urdf_attribute_quoting_is_the_standard_librarys(text: str) -> None:
+    """The URDF's attribute quoting gives exactly xml.sax.saxutils.quoteattr's text."""
+    from xml.sax.saxutils import quoteattr as reference
+
+    from teachapp.kinematics.visual import quoteattr
+
+    assert quoteattr(text) == reference(text)

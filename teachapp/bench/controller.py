@@ -14,7 +14,14 @@ Prints (never asserts):
 - the headless simulator's real-time factor at 500 Hz for the straight-pull scenario, without a
   sink and with recording on (``DemoRecorder``, every tick, into a temporary directory), runs
   interleaved, median of several; with the CPU time of the whole process per simulated tick
-  (control and writer threads together: what bounds the factor, ≤ 100 µs for 20×).
+  (control and writer threads together: what bounds the factor, ≤ 100 µs for 20×);
+- the user's path itself: ``teachapp simulate straight-pull --out X.mcap --timing`` run as a
+  subprocess, several times, interleaved with its two baselines measured in the same run: the
+  start-up to the first tick (from just before the spawn to the first tick's wall-clock time
+  the command prints) against a bare ``python -c "import numpy, pinocchio"`` timed the same way
+  (target ≤ 2×), and the command's own per-tick wall time with recording (median, p99) against
+  one bare pinocchio FK + Jacobian call (``computeJointJacobians``, ``updateFramePlacements``,
+  ``getFrameJacobian``; target ≤ 40×).
 """
 
 from __future__ import annotations
@@ -22,6 +29,9 @@ from __future__ import annotations
 import gc
 import math
 import os
+import re
+import subprocess
+import sys
 import tempfile
 import time
 from collections.abc import Callable
@@ -158,10 +168,116 @@ def bench_tick(n: int) -> None:
     print(f"  median {med:7.1f} µs   p99 {p99:7.1f} µs")
 
 
+def _child_env() -> dict[str, str]:
+    """The environment of a child ``python``: this teachapp first on its path."""
+    import teachapp
+
+    root = str(Path(teachapp.__file__).resolve().parent.parent)
+    path = os.environ.get("PYTHONPATH", "")
+    return {**os.environ, "PYTHONPATH": root + (os.pathsep + path if path else "")}
+
+
+def _spawn_until(argv: list[str], pattern: str) -> tuple[float, re.Match[str]]:
+    """Run ``argv``; (seconds from just before the spawn to the Unix time the child printed,
+    the match of ``pattern`` in its stdout; group "unix" is that time)."""
+    t_spawn = time.time()
+    done = subprocess.run(
+        argv, capture_output=True, text=True, env=_child_env(), timeout=600, check=False
+    )
+    found = re.search(pattern, done.stdout)
+    if done.returncode != 0 or found is None:
+        raise RuntimeError(f"{' '.join(argv[:4])} …: {done.stderr.strip()[-300:]}")
+    return float(found.group("unix")) - t_spawn, found
+
+
+def _bare_fk_jacobian_ns(n: int) -> list[int]:
+    """Each of ``n`` bare pinocchio FK + Jacobian calls (TCP, LOCAL_WORLD_ALIGNED) timed alone."""
+    import pinocchio as pin
+
+    kin = ArmKinematics(RobotDescription.named("chimera-ur10"))
+    model, data, tcp_id = kin.model, kin.data, kin.tcp_id
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    poses = np.random.default_rng(0).uniform(-np.pi, np.pi, size=(n, 6))
+
+    def bare(q: np.ndarray) -> object:
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacements(model, data)
+        return pin.getFrameJacobian(model, data, tcp_id, lwa)
+
+    for q in poses[:200]:
+        bare(q)
+    gc.disable()
+    try:
+        return _time_calls(bare, [(q,) for q in poses])
+    finally:
+        gc.enable()
+
+
+_TIMING = (
+    r"first tick at unix (?P<unix>[0-9.]+) s; tick median (?P<median>[0-9.]+) µs, "
+    r"p99 (?P<p99>[0-9.]+) µs"
+)
+
+
+def bench_cli_path(repeats: int, n_bare: int) -> None:
+    """The figures of ``teachapp simulate straight-pull`` itself against its baselines."""
+    base_s: list[float] = []
+    startup_s: list[float] = []
+    tick_med: list[float] = []
+    tick_p99: list[float] = []
+    bare_med: list[float] = []
+    bare_p99: list[float] = []
+    imports = [sys.executable, "-c", "import time, numpy, pinocchio; print(repr(time.time()))"]
+    for _ in range(repeats):  # interleaved: baseline, the command, the bare call
+        base_s.append(_spawn_until(imports, r"(?P<unix>[0-9.]+)")[0])
+        with tempfile.TemporaryDirectory() as tmp:
+            argv = [sys.executable, "-m", "teachapp", "simulate", "straight-pull", "--timing"]
+            seconds, found = _spawn_until([*argv, "--out", str(Path(tmp) / "x.mcap")], _TIMING)
+        startup_s.append(seconds)
+        tick_med.append(float(found.group("median")))
+        tick_p99.append(float(found.group("p99")))
+        med, p99 = _stats_us(_bare_fk_jacobian_ns(n_bare))
+        bare_med.append(med)
+        bare_p99.append(p99)
+
+    def m(values: list[float]) -> float:
+        return float(np.median(values))
+
+    def runs(values: list[float], fmt: str) -> str:
+        return f"runs {min(values):{fmt}}–{max(values):{fmt}}"
+
+    print(
+        f"the user's path: `teachapp simulate straight-pull --out X.mcap --timing` as a "
+        f"subprocess, {repeats} run(s), interleaved with its baselines:"
+    )
+    print(
+        f"  start-up to the first tick     median {m(startup_s):6.3f} s   "
+        f"({runs(startup_s, '.3f')}; spawn → first tick)"
+    )
+    print(
+        f"  baseline `import numpy, pinocchio` median {m(base_s):6.3f} s   "
+        f"({runs(base_s, '.3f')}; spawn → after the imports)"
+    )
+    ratio = m(startup_s) / m(base_s)
+    verdict = "met" if ratio <= 2 else "NOT met"
+    print(f"  ratio start-up / imports {ratio:.2f}x (target ≤ 2x: {verdict})")
+    print(
+        f"  tick with recording            median {m(tick_med):6.1f} µs   p99 {m(tick_p99):7.1f} µs"
+        f"   (medians of the runs; {runs(tick_med, '.1f')})"
+    )
+    print(
+        f"  baseline bare FK + Jacobian    median {m(bare_med):6.2f} µs   p99 {m(bare_p99):7.2f} µs"
+    )
+    ratio = m(tick_med) / m(bare_med)
+    verdict = "met" if ratio <= 40 else "NOT met"
+    print(f"  ratio tick / bare call {ratio:.1f}x (target ≤ 40x: {verdict})")
+
+
 def run(quick: bool) -> None:
     """Print the controller and simulator figures."""
     load1, _, _ = os.getloadavg()
     print(f"load average (1 min) at start: {load1:.2f} on {os.cpu_count()} cores")
+    bench_cli_path(1 if quick else 5, 2_000 if quick else 20_000)
     bench_step(2_000 if quick else 20_000)
     bench_tick(1_000 if quick else 5_000)
     seconds = 2.0 if quick else 10.0

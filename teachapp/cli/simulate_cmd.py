@@ -56,6 +56,11 @@ def register(app: typer.Typer) -> None:
         rosbag2: bool = typer.Option(
             False, "--rosbag2", help="Also write a rosbag2 metadata.yaml next to the recording."
         ),
+        timing: bool = typer.Option(
+            False,
+            "--timing",
+            help="Also print the start-up time to the first tick and the tick's median/p99.",
+        ),
     ) -> None:
         """Run one scripted demonstration of the paper and record it.
 
@@ -116,6 +121,8 @@ def register(app: typer.Typer) -> None:
         typer.echo(result.summary())
         if result.jitter is not None:
             typer.echo(f"timing: {result.jitter.summary()}")
+        if timing:
+            typer.echo(f"timing: {_timing_line(result.first_tick_unix_s, result.tick_wall_ns)}")
         typer.echo(f"wrote {written}")
         if rosbag2:
             from teachapp.recording.rosbag2 import write_rosbag2_metadata
@@ -157,3 +164,41 @@ def _warn_if_start_outside_ring(
             f"[{params.r_inner_m}, {params.r_outer_m}] m of Table 1 (made for the UR10); "
             "pass --params with r_inner_m / r_outer_m that suit this arm\n"
         )
+
+
+def _timing_line(first_tick_unix_s: float, tick_wall_ns: list[int]) -> str:
+    """``start-up … s to the first tick (…); tick median … µs, p99 … µs over N ticks``.
+
+    Start-up counts from the process's start as the kernel recorded it (Linux, 10 ms steps);
+    the first tick's Unix time is printed too, for a caller that timed the start itself.
+    """
+    parts = []
+    started = _process_start_unix_s()
+    if started is not None:
+        parts.append(f"start-up {first_tick_unix_s - started:.3f} s to the first tick")
+    parts.append(f"first tick at unix {first_tick_unix_s:.6f} s")
+    if tick_wall_ns:
+        ticks = sorted(tick_wall_ns)
+        median = ticks[len(ticks) // 2] / 1e3
+        p99 = ticks[min(len(ticks) - 1, round(0.99 * (len(ticks) - 1)))] / 1e3
+        parts.append(
+            f"tick median {median:.1f} µs, p99 {p99:.1f} µs over {len(ticks)} ticks "
+            "(wall clock, sinks included)"
+        )
+    return "; ".join(parts)
+
+
+def _process_start_unix_s() -> float | None:
+    """When this process started (Unix time [s]) from /proc, or None where there is none."""
+    import os
+    import time
+
+    try:
+        with open(f"/proc/{os.getpid()}/stat", encoding="ascii") as f:
+            fields = f.read().rsplit(")", 1)[1].split()
+        start_ticks = int(fields[19])  # field 22 of stat(5): start time after boot [clock ticks]
+        hz = os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return None
+    boot_elapsed_s = time.clock_gettime(time.CLOCK_BOOTTIME)
+    return time.time() - boot_elapsed_s + start_ticks / hz

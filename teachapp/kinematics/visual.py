@@ -44,7 +44,6 @@ from functools import lru_cache
 from pathlib import Path
 from typing import Any, Literal
 from urllib.parse import unquote
-from xml.sax.saxutils import quoteattr
 
 import numpy as np
 import pinocchio as pin
@@ -64,6 +63,22 @@ from teachapp.kinematics.mobile_manipulator import (
     T_flange_tcp,
     dh_frame_name,
 )
+
+
+def quoteattr(text: str) -> str:
+    """``text`` as a quoted XML attribute value, the result of ``xml.sax.saxutils.quoteattr``.
+
+    Written out because importing ``xml.sax.saxutils`` imports ``urllib.request`` and ``ssl``
+    (≈ 50 ms of every ``teachapp simulate``, which writes this URDF into its recording).
+    """
+    text = text.replace("&", "&amp;").replace(">", "&gt;").replace("<", "&lt;")
+    text = text.replace("\n", "&#10;").replace("\r", "&#13;").replace("\t", "&#9;")
+    if '"' not in text:
+        return f'"{text}"'
+    if "'" not in text:
+        return f"'{text}'"
+    return '"{}"'.format(text.replace('"', "&quot;"))
+
 
 Array = NDArray[np.float64]
 MeshUri = Literal["file", "package"]

@@ -18,6 +18,7 @@ import math
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 from teachapp.control.params import ControllerParams
 from teachapp.errors import InvalidInputError
@@ -26,8 +27,10 @@ from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventRecord, TickRecord, TickSink, WaypointRecord
 from teachapp.robot.sim import SimConfig, SimulatedChimera
 from teachapp.runtime.loop import ControlLoop
-from teachapp.runtime.realtime import JitterStats, RealtimeRunner
 from teachapp.scenarios.definitions import SCENARIO_NAMES, SCENARIOS
+
+if TYPE_CHECKING:  # the wall-clock runner loads only for realtime=True
+    from teachapp.runtime.realtime import JitterStats
 
 
 @dataclass
@@ -54,15 +57,22 @@ class ScenarioStats:
         if not self.modes or self.modes[-1] != tick.mode:
             self.modes.append(tick.mode)
         x, y, th = tick.base_pose_world.tolist()
-        if self._prev_xy is not None:
-            self.base_travel_m += math.hypot(x - self._prev_xy[0], y - self._prev_xy[1])
+        prev = self._prev_xy
+        if prev is not None:
+            self.base_travel_m += math.hypot(x - prev[0], y - prev[1])
         self._prev_xy = (x, y)
-        self.theta_max_abs_rad = max(self.theta_max_abs_rad, abs(th))
-        self.min_elbow = min(self.min_elbow, tick.elbow)
-        self.min_wrist = min(self.min_wrist, tick.wrist)
-        self.min_shoulder_m = min(self.min_shoulder_m, abs(tick.shoulder_m))
-        peak = max(abs(v) for v in tick.qd_cmd_rad_s.tolist())
-        self.max_qd_cmd_rad_s = max(self.max_qd_cmd_rad_s, peak)
+        # `if new > best` keeps the old value for NaN, as max()/min() did, without the calls.
+        if abs(th) > self.theta_max_abs_rad:
+            self.theta_max_abs_rad = abs(th)
+        if tick.elbow < self.min_elbow:
+            self.min_elbow = tick.elbow
+        if tick.wrist < self.min_wrist:
+            self.min_wrist = tick.wrist
+        if abs(tick.shoulder_m) < self.min_shoulder_m:
+            self.min_shoulder_m = abs(tick.shoulder_m)
+        peak = max(map(abs, tick.qd_cmd_rad_s.tolist()))
+        if peak > self.max_qd_cmd_rad_s:
+            self.max_qd_cmd_rad_s = peak
         self.last = tick
 
     def log_event(self, event: EventRecord) -> None:
@@ -89,6 +99,11 @@ class ScenarioResult:
     params: ControllerParams
     jitter: JitterStats | None = None
     """Timing of the wall-clock runner (``realtime=True`` only)."""
+    first_tick_unix_s: float = math.nan
+    """Wall-clock time (``time.time()``, Unix epoch) when the first tick began [s]."""
+    tick_wall_ns: list[int] = field(default_factory=list)
+    """Wall time of each headless ``ControlLoop.tick`` (sinks included) [ns]; empty when
+    ``realtime=True``."""
 
     @property
     def protective_stops(self) -> list[str]:
@@ -159,14 +174,19 @@ def run_scenario(
     n_ticks = round(setup.duration_s / sim.period_s)
     marks = sorted(setup.marks)
     wall0 = time.perf_counter()
+    first_tick_unix_s = time.time()
     jitter = None
+    tick_wall_ns = [0] * (0 if realtime else n_ticks)
+    clock = time.perf_counter_ns
     try:
         if realtime:
             jitter = _run_realtime(loop, sim, n_ticks, marks, progress, setup.duration_s)
         else:
             next_progress = 1.0
-            for _ in range(n_ticks):
+            for i in range(n_ticks):
+                t0_ns = clock()
                 tick = loop.tick()
+                tick_wall_ns[i] = clock() - t0_ns
                 t_s = tick.t_ns * 1e-9
                 while marks and t_s >= marks[0][0]:
                     loop.mark_waypoint(marks.pop(0)[1])
@@ -188,6 +208,8 @@ def run_scenario(
         stats=stats,
         params=run_params,
         jitter=jitter,
+        first_tick_unix_s=first_tick_unix_s,
+        tick_wall_ns=tick_wall_ns,
     )
 
 
@@ -199,6 +221,8 @@ def _run_realtime(
     progress: Callable[[float, float], None] | None,
     duration_s: float,
 ) -> JitterStats:
+    from teachapp.runtime.realtime import RealtimeRunner
+
     runner = RealtimeRunner(loop, rate_hz=1.0 / sim.period_s)
     end_ns = n_ticks * round(sim.period_s * 1e9)
     runner.start()
