@@ -169,12 +169,15 @@ def bench_tick(n: int) -> None:
 
 
 def _child_env() -> dict[str, str]:
-    """The environment of a child ``python``: this teachapp first on its path."""
+    """The environment of a child ``python``: this teachapp first on its path, and Python's
+    bytecode cache allowed as on a user's machine (PYTHONDONTWRITEBYTECODE dropped: without
+    the cache every start compiles teachapp's sources again, ≈ 0.2–0.4 s here)."""
     import teachapp
 
     root = str(Path(teachapp.__file__).resolve().parent.parent)
     path = os.environ.get("PYTHONPATH", "")
-    return {**os.environ, "PYTHONPATH": root + (os.pathsep + path if path else "")}
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    return {**env, "PYTHONPATH": root + (os.pathsep + path if path else "")}
 
 
 def _spawn_until(argv: list[str], pattern: str) -> tuple[float, re.Match[str]]:
@@ -228,11 +231,14 @@ def bench_cli_path(repeats: int, n_bare: int) -> None:
     bare_med: list[float] = []
     bare_p99: list[float] = []
     imports = [sys.executable, "-c", "import time, numpy, pinocchio; print(repr(time.time()))"]
+    simulate = [sys.executable, "-m", "teachapp", "simulate", "straight-pull", "--timing"]
+    with tempfile.TemporaryDirectory() as tmp:  # warm-up: bytecode cache, file-system cache
+        _spawn_until(imports, r"(?P<unix>[0-9.]+)")
+        _spawn_until([*simulate, "--out", str(Path(tmp) / "x.mcap")], _TIMING)
     for _ in range(repeats):  # interleaved: baseline, the command, the bare call
         base_s.append(_spawn_until(imports, r"(?P<unix>[0-9.]+)")[0])
         with tempfile.TemporaryDirectory() as tmp:
-            argv = [sys.executable, "-m", "teachapp", "simulate", "straight-pull", "--timing"]
-            seconds, found = _spawn_until([*argv, "--out", str(Path(tmp) / "x.mcap")], _TIMING)
+            seconds, found = _spawn_until([*simulate, "--out", str(Path(tmp) / "x.mcap")], _TIMING)
         startup_s.append(seconds)
         tick_med.append(float(found.group("median")))
         tick_p99.append(float(found.group("p99")))
@@ -248,7 +254,8 @@ def bench_cli_path(repeats: int, n_bare: int) -> None:
 
     print(
         f"the user's path: `teachapp simulate straight-pull --out X.mcap --timing` as a "
-        f"subprocess, {repeats} run(s), interleaved with its baselines:"
+        f"subprocess, {repeats} run(s) after one warm-up (bytecode cache on, as on a user's "
+        "machine), interleaved with its baselines:"
     )
     print(
         f"  start-up to the first tick     median {m(startup_s):6.3f} s   "
