@@ -228,6 +228,22 @@ def test_serve_refuses_a_bad_input_path_before_it_starts(
     _one_error_line(done.returncode, done.stdout, done.stderr)
 
 
+@pytest.mark.parametrize("kind", ["below a regular file", "no permission, even for root (/sys)"])
+def test_serve_refuses_a_bad_recordings_folder_before_it_starts(kind: str, workdir: Path) -> None:
+    """`serve --recordings` that cannot be a folder: exit 2 and one line, before serving."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    folder = OUTPUT_KINDS[kind](workdir, "")
+    done = subprocess.run(
+        [sys.executable, "-m", "teachapp", "serve", "--port", "0", "--recordings", folder],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        env=env,
+        cwd=workdir,
+    )
+    _one_error_line(done.returncode, done.stdout, done.stderr)
+
+
 names = st.text(
     alphabet=st.characters(blacklist_categories=("Cs",), blacklist_characters="\x00"),
     min_size=1,
