@@ -7,6 +7,7 @@ Usage::
     params = ControllerParams()                       # Table 1 defaults, every guard on
     params = ControllerParams(elbow_guard=False)      # Fig. 8b
     params = ControllerParams(shoulder_guard=True)    # teachapp extension (not in the paper)
+    params = ControllerParams(fixed_base=True)        # a UR on a table: no base, no zones
     params = load_params(Path("my_params.toml"))      # `--params FILE`
     text = params.model_dump_json()                   # into every recording
     gains = ControllerGains.from_params(params, desc) # plain floats for the 500 Hz step
@@ -125,6 +126,14 @@ class ControllerParams(BaseModel):
     dls_damping: float = Field(
         0.01, gt=0.0, description="Damping λ of the DLS inverse Jᵀ (J Jᵀ + λ² I)⁻¹ [m]."
     )
+    # Fixed base (teachapp extension: an arm without a mobile base, e.g. a UR on a table).
+    fixed_base: bool = Field(
+        False,
+        description=(
+            "No mobile base: UR-Mode everywhere (zones and springs off, base command zero); "
+            "the arm admittance and every guard unchanged."
+        ),
+    )
 
     @model_validator(mode="after")
     def _check(self) -> ControllerParams:
@@ -236,6 +245,8 @@ class ControllerGains:
     """True when det J = a2·a3·sin q3·sin q5·S applies (UR family)."""
     a2_m: float
     a3_m: float
+    fixed_base: bool
+    """No mobile base: the zone is UR-Mode wherever the EE is (no spring, F_mir = τ_mir = 0)."""
 
     @staticmethod
     def from_params(params: ControllerParams, desc: RobotDescription) -> ControllerGains:
@@ -274,4 +285,5 @@ class ControllerGains:
             det_j_closed_form=desc.arm.is_ur_family(),
             a2_m=float(desc.arm.a2),
             a3_m=float(desc.arm.a3),
+            fixed_base=bool(params.fixed_base),
         )

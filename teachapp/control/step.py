@@ -31,6 +31,11 @@ The departures from the printed paper are documented in the module of each part
 not in the paper: f̃_S = profile(t_S − |S|, t_S, k_S) · e_ρ, e_ρ = (P56 − O_M)_xy / |·|, when
 |S| < t_S (:func:`teachapp.safety.barrier.shoulder_guard_force`); with
 ``shoulder_guard = False`` (the default) the step is the paper's.
+
+Fixed-base mode (``fixed_base = True``, an arm without a mobile base; not in the paper): the
+mode is UR-Mode wherever the EE is, so w̃_s = 0, F_mir = τ_mir = 0, ẋ = θ̇ = 0 and Eq. 8 drops
+out; the arm admittance (Eq. 6, upper row) and every guard are unchanged. r and β are still
+reported.
 """
 
 from __future__ import annotations
@@ -51,7 +56,7 @@ from teachapp.control.guards import (
 from teachapp.control.params import ControllerGains, ControllerParams
 from teachapp.control.projection import project_to_base
 from teachapp.control.spring import spring_force
-from teachapp.control.zones import Mode, zone_of
+from teachapp.control.zones import MODE_UR, Mode, zone_of
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, ArmState, RobotDescription
 from teachapp.robot.backend import RobotCommand
 from teachapp.safety.barrier import shoulder_guard_force
@@ -147,6 +152,8 @@ def controller_step(
 
     # Zones (§3.1) and the trailer-hitch projection to the base (Eq. 7, corrected).
     mode, r_m, beta = zone_of(ux, uy, g.r_inner_m, g.r_outer_m)
+    if g.fixed_base:
+        mode = MODE_UR  # no base: no spring, no projection, zero base command
     cb, sb = math.cos(beta), math.sin(beta)
     f_r, f_mir, tau_mir = project_to_base(fx, fy, cb, sb, mode, g.anchor_x_m, g.anchor_y_m)
     base_v = f_mir * g.inv_b_base_x  # [m/s]   Eq. 6, lower row
