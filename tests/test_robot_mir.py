@@ -343,3 +343,25 @@ def test_a_refused_port_is_one_robot_error_naming_the_address() -> None:
     with pytest.raises(RobotError, match=f"127.0.0.1:{port}"):
         base.connect()
     assert not base.read().connected
+
+
+def test_a_read_only_backend_reads_but_never_commands(emulator_factory) -> None:
+    """MirBase(command=False), as a check that must disturb nothing uses it: it reads the
+    odometry and state, and send_twist does not move the base."""
+    emu = emulator_factory()
+    obs = Observer(emu.port)
+    base = MirBase("127.0.0.1", emu.port, command=False)
+    base.connect()
+    try:
+        reading = base.read()
+        assert reading.connected and reading.state_text == "ManualControl"
+        for _ in range(500):
+            base.send_twist(0.3, 0.3)
+            time.sleep(0.002)
+        n = len(obs.odom)
+        wait_for(lambda: len(obs.odom) > n + 5, "more /odom")
+        assert all(m["twist"]["twist"]["linear"]["x"] == 0.0 for m in obs.odom)
+        assert obs.pose()[:2] == (0.0, 0.0)
+    finally:
+        base.disconnect()
+        obs.close()

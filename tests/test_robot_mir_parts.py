@@ -153,3 +153,23 @@ def test_a_failing_publish_does_not_stop_the_sender() -> None:
     _wait(lambda: len(calls) >= 5)
     sender.close()
     assert sender.errors == 2
+
+
+def test_the_cli_command_refuses_bad_input_as_a_teachapp_error() -> None:
+    """``emulator mir`` with a bad --inject or --port raises InvalidInputError (the CLI's one
+    line and exit code 2), before it listens."""
+    import typer
+
+    from teachapp.cli.emulator_mir_cmd import register
+    from teachapp.errors import InvalidInputError
+
+    app = typer.Typer()
+    register(app)
+
+    @app.command("other")
+    def _other() -> None:  # a second command, so that "mir" is a subcommand name
+        """Unused."""
+
+    for args in (["mir", "--inject", "boom@1"], ["mir", "--port", "70000"]):
+        with pytest.raises(InvalidInputError):
+            app(args=args, standalone_mode=False)

@@ -53,6 +53,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
+from teachapp.errors import InvalidInputError
+
 V_MAX_M_S = 1.0  # [m/s]     DFKI mir_description diffdrive_controller.yaml (MiR100 model)
 A_MAX_M_S2 = 2.0  # [m/s²]
 W_MAX_RAD_S = 1.5  # [rad/s]
@@ -95,7 +97,7 @@ BANNER = (
 )
 
 
-class InjectionError(ValueError):
+class InjectionError(InvalidInputError):
     """An ``--inject`` value is not ``EVENT@T`` with a known event and T ≥ 0."""
 
 

@@ -9,6 +9,8 @@ Usage::
     reading = base.read()                    # odometry, connected, ready, the MiR's state text
     base.disconnect()                        # zero twist, then close
 
+    MirBase(host, command=False)             # read only (robot-check): never touches /cmd_vel
+
 **Not an official MiR interface.** MiR's documented REST API is mission based and has no
 velocity command. This backend drives the base the way the community DFKI ``mir_robot``
 driver does: ``geometry_msgs/TwistStamped`` on the MiR's internal ROS topic ``/cmd_vel``
@@ -78,7 +80,10 @@ class MirBase:
         connect_timeout_s: float = 3.0,
         odom_timeout_s: float = 0.5,
         accept_states: Iterable[int] = (STATE_MANUAL_CONTROL,),
+        command: bool = True,
     ) -> None:
+        """``command=False``: read odometry and state only; /cmd_vel is never advertised or
+        published (a check that must disturb nothing), :meth:`send_twist` does nothing."""
         if not RATE_MIN_HZ <= rate_hz <= RATE_MAX_HZ:
             raise RobotError(
                 f"MiR command rate {rate_hz} Hz: must be {RATE_MIN_HZ:g}-{RATE_MAX_HZ:g} Hz"
@@ -91,6 +96,7 @@ class MirBase:
         self.connect_timeout_s = float(connect_timeout_s)
         self.odom_timeout_s = float(odom_timeout_s)
         self.accept_states = frozenset(int(s) for s in accept_states)
+        self.command = bool(command)
         self._lock = threading.Lock()
         self._ros: Any = None
         self._cmd_topic: Any = None
@@ -131,7 +137,10 @@ class MirBase:
             raise RobotError(f"{self.where}: {exc.strerror or exc}") from None
         import roslibpy
 
-        ros = roslibpy.Ros(self.host, self.port, transport="asyncio")
+        try:  # RuntimeError: another roslibpy transport already bound in this process
+            ros = roslibpy.Ros(self.host, self.port, transport="asyncio")
+        except RuntimeError as exc:
+            raise RobotError(f"{self.where}: roslibpy: {exc}") from None
         ros.factory.maxRetries = 0  # this connection: a loss is final, no silent reconnect
         ros.on("close", self._on_close)
         try:
@@ -152,10 +161,11 @@ class MirBase:
             ros, TOPIC_ROBOT_STATE, TYPE_ROBOT_STATE, queue_length=1, reconnect_on_close=False
         )
         state.subscribe(self._on_state)
-        self._cmd_topic = roslibpy.Topic(
-            ros, TOPIC_CMD_VEL, TYPE_TWIST_STAMPED, queue_size=1, reconnect_on_close=False
-        )
-        self._cmd_topic.advertise()
+        if self.command:
+            self._cmd_topic = roslibpy.Topic(
+                ros, TOPIC_CMD_VEL, TYPE_TWIST_STAMPED, queue_size=1, reconnect_on_close=False
+            )
+            self._cmd_topic.advertise()
         if not self._first_data.wait(self.connect_timeout_s):
             missing = " and ".join(
                 name
@@ -167,7 +177,8 @@ class MirBase:
             )
             self.disconnect()
             raise RobotError(f"{self.where}: no {missing} within {self.connect_timeout_s:g} s")
-        self._sender = LatestTwistSender(self._publish, self.rate_hz, name="mir-cmd-vel")
+        if self.command:
+            self._sender = LatestTwistSender(self._publish, self.rate_hz, name="mir-cmd-vel")
 
     def read(self) -> BaseReading:
         """The latest odometry and state; never blocks on the network."""
@@ -206,6 +217,7 @@ class MirBase:
         if sender is not None:
             sender.close()
         ros, self._ros = self._ros, None
+        cmd_topic, self._cmd_topic = self._cmd_topic, None
         with self._lock:
             connected = self._connected
             self._closing = True
@@ -214,9 +226,9 @@ class MirBase:
                 self._lost_reason = "disconnected"
         if ros is None:
             return
-        if connected and self._cmd_topic is not None:
+        if connected and cmd_topic is not None:
             try:  # queued on roslibpy's loop before the close: the zero twist goes out first
-                self._send(0.0, 0.0)
+                self._send(0.0, 0.0, cmd_topic)
             except Exception:
                 pass
         try:
@@ -226,10 +238,10 @@ class MirBase:
 
     # -- internals -------------------------------------------------------------------------
 
-    def _send(self, v_m_s: float, omega_rad_s: float) -> None:
+    def _send(self, v_m_s: float, omega_rad_s: float, topic: Any) -> None:
         import roslibpy
 
-        self._cmd_topic.publish(roslibpy.Message(twist_stamped(v_m_s, omega_rad_s, time.time())))
+        topic.publish(roslibpy.Message(twist_stamped(v_m_s, omega_rad_s, time.time())))
 
     def _publish(self, v_m_s: float, omega_rad_s: float) -> None:
         """The sender thread's publish: the twist when ready, else a zero twist (and the latest
@@ -245,7 +257,9 @@ class MirBase:
             self._was_ready = ready
         if not ready:
             v_m_s = omega_rad_s = 0.0
-        self._send(v_m_s, omega_rad_s)
+        topic = self._cmd_topic
+        if topic is not None:
+            self._send(v_m_s, omega_rad_s, topic)
 
     def _check_odom_age(self, now_ns: int) -> None:
         """With the lock held: no /odom for ``odom_timeout_s`` after the first is a lost link."""
