@@ -95,6 +95,7 @@ class MirBase:
         self.rate_hz = float(rate_hz)
         self.connect_timeout_s = float(connect_timeout_s)
         self.odom_timeout_s = float(odom_timeout_s)
+        self._odom_timeout_ns = int(self.odom_timeout_s * 1e9)
         self.accept_states = frozenset(int(s) for s in accept_states)
         self.command = bool(command)
         self._lock = threading.Lock()
@@ -115,6 +116,23 @@ class MirBase:
         self._closing = False
         self._was_ready = False
         self._first_data.clear()
+        self._refresh()
+
+    def _refresh(self) -> None:
+        """With the lock held (or before any thread runs): rebuild the reading read() returns.
+
+        Called on every change (odometry, state, connection), so read() costs one reference.
+        """
+        ready, text = self._readiness()
+        self._reading = BaseReading(
+            t_ns=self._odom_mono_ns if self._odom_mono_ns is not None else time.monotonic_ns(),
+            pose_world=self._pose,
+            v_m_s=self._v_m_s,
+            omega_rad_s=self._omega_rad_s,
+            connected=self._connected,
+            ready=ready,
+            state_text=text,
+        )
 
     @property
     def where(self) -> str:
@@ -153,6 +171,7 @@ class MirBase:
         self._ros = ros
         with self._lock:
             self._connected = True
+            self._refresh()
         odom = roslibpy.Topic(
             ros, TOPIC_ODOM, TYPE_ODOMETRY, queue_length=1, reconnect_on_close=False
         )
@@ -181,20 +200,16 @@ class MirBase:
             self._sender = LatestTwistSender(self._publish, self.rate_hz, name="mir-cmd-vel")
 
     def read(self) -> BaseReading:
-        """The latest odometry and state; never blocks on the network."""
-        now_ns = time.monotonic_ns()
-        with self._lock:
-            self._check_odom_age(now_ns)
-            ready, text = self._readiness(now_ns)
-            return BaseReading(
-                t_ns=self._odom_mono_ns if self._odom_mono_ns is not None else now_ns,
-                pose_world=self._pose,
-                v_m_s=self._v_m_s,
-                omega_rad_s=self._omega_rad_s,
-                connected=self._connected,
-                ready=ready,
-                state_text=text,
-            )
+        """The latest odometry and state; never blocks on the network (one reference, and
+        the lock only when the odometry has just timed out)."""
+        reading = self._reading
+        odom_ns = self._odom_mono_ns
+        if reading.connected and odom_ns is not None:
+            if time.monotonic_ns() - odom_ns > self._odom_timeout_ns:
+                with self._lock:
+                    self._check_odom_age(time.monotonic_ns())
+                    reading = self._reading
+        return reading
 
     def send_twist(self, v_m_s: float, omega_rad_s: float) -> None:
         """Latest wins; sent at ``rate_hz`` by the sender thread. A non-finite value is zero."""
@@ -224,6 +239,7 @@ class MirBase:
             self._connected = False
             if not self._lost_reason:
                 self._lost_reason = "disconnected"
+            self._refresh()
         if ros is None:
             return
         if connected and cmd_topic is not None:
@@ -251,7 +267,7 @@ class MirBase:
             self._check_odom_age(now_ns)
             if not self._connected:
                 return  # publishing into a closed roslibpy connection would queue forever
-            ready, _ = self._readiness(now_ns)
+            ready = self._reading.ready
             if not ready and self._was_ready and self._sender is not None:
                 self._sender.set(0.0, 0.0)
             self._was_ready = ready
@@ -268,8 +284,9 @@ class MirBase:
             if age_s > self.odom_timeout_s:
                 self._connected = False
                 self._lost_reason = f"no /odom for {age_s:.2f} s (connection lost)"
+                self._refresh()
 
-    def _readiness(self, now_ns: int) -> tuple[bool, str]:
+    def _readiness(self) -> tuple[bool, str]:
         """With the lock held: (ready, the text to show)."""
         if not self._connected:
             return False, f"{self.where}: {self._lost_reason or 'not connected'}"
@@ -291,6 +308,7 @@ class MirBase:
         with self._lock:
             self._pose, self._v_m_s, self._omega_rad_s = pose, v, omega
             self._odom_mono_ns = time.monotonic_ns()
+            self._refresh()
             if self._state is not None:
                 self._first_data.set()
 
@@ -301,6 +319,7 @@ class MirBase:
             return
         with self._lock:
             self._state = reading
+            self._refresh()
             if self._odom_mono_ns is not None:
                 self._first_data.set()
 
@@ -309,3 +328,4 @@ class MirBase:
             if not self._closing:
                 self._lost_reason = "connection lost"
             self._connected = False
+            self._refresh()
