@@ -227,6 +227,7 @@ def test_the_base_stops_half_a_second_after_the_commands_stop(emulator_factory) 
     x_rest, _, _, _ = obs.wait_at_rest()
     expected = v * TIMEOUT_S + v * v / (2 * A_MAX)  # 0.1725 m
     assert x_rest - x_last_command == pytest.approx(expected, abs=0.05)
+    assert "no TwistStamped for 0.5 s: stopping (emulator rule)" in emu.output()
     ros.close()
     obs.close()
 
@@ -365,3 +366,18 @@ def test_a_read_only_backend_reads_but_never_commands(emulator_factory) -> None:
     finally:
         base.disconnect()
         obs.close()
+
+
+def test_the_emulator_answers_rosapi_topics_and_refuses_other_services(emulator_factory) -> None:
+    """roslibpy's get_topics() lists the three emulated topics with their types; any other
+    service call fails (result false) instead of hanging."""
+    emu = emulator_factory()
+    ros = roslibpy.Ros("127.0.0.1", emu.port, transport="asyncio")
+    ros.run(timeout=10)
+    try:
+        assert sorted(ros.get_topics()) == ["/cmd_vel", "/odom", "/robot_state"]
+        service = roslibpy.Service(ros, "/rosapi/nodes", "rosapi/Nodes")
+        with pytest.raises(roslibpy.core.ServiceException, match="not emulated"):
+            service.call(roslibpy.ServiceRequest(), timeout=10)
+    finally:
+        ros.close()

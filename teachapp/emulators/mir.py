@@ -409,8 +409,11 @@ class MirEmulator:
             now = time.monotonic()
             next_tick = max(next_tick + period, now)  # late: skip, do not catch up in a burst
             self._run_injections(now)
-            if now - self.last_cmd_mono_s > CMD_TIMEOUT_S:
+            if now - self.last_cmd_mono_s > CMD_TIMEOUT_S and (
+                self.v_cmd_m_s or self.omega_cmd_rad_s
+            ):
                 self.v_cmd_m_s = self.omega_cmd_rad_s = 0.0
+                self.say(f"no TwistStamped for {CMD_TIMEOUT_S:g} s: stopping (emulator rule)")
             dt = now - last
             last = now
             n = max(1, math.ceil(dt / SUBSTEP_S))
