@@ -283,6 +283,8 @@ class MirEmulator:
         elif op == "publish":
             if topic == "/cmd_vel":
                 self._on_cmd_vel(client, message.get("msg"))
+            else:
+                self._warn_once(client, f"pub:{topic}", f"publish to {topic}: not emulated")
         elif op == "call_service":
             self._call_service(client, message)
         else:
