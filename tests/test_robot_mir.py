@@ -126,6 +126,28 @@ class Observer:
         self.ros.close()
 
 
+class ControlThread:
+    """Calls ``base.send_twist(v, ω)`` at 500 Hz from its own thread, as the control loop does,
+    until :meth:`halt` (or while ``keep_going()`` is true)."""
+
+    def __init__(
+        self, base: MobileBase, v: float, w: float, keep_going: Callable[[], bool] = lambda: True
+    ) -> None:
+        self._base, self._v, self._w, self._keep_going = base, v, w, keep_going
+        self._halt = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def _run(self) -> None:
+        while not self._halt.is_set() and self._keep_going():
+            self._base.send_twist(self._v, self._w)
+            time.sleep(0.002)
+
+    def halt(self) -> None:
+        self._halt.set()
+        self._thread.join(5.0)
+
+
 def wait_for(condition: Callable[[], bool], what: str, timeout_s: float = 15.0) -> None:
     deadline = time.monotonic() + timeout_s
     while not condition():
@@ -285,8 +307,11 @@ def test_the_backend_reports_leaving_manual_mode_and_does_not_resume(emulator_fa
     base = MirBase("127.0.0.1", emu.port)
     base.connect()
     try:
-        base.send_twist(0.1, 0.0)  # once: the sender repeats it at 40 Hz
+        # The control thread commands every tick while the base is ready (the runtime halts
+        # teaching when it is not).
+        control = ControlThread(base, 0.1, 0.0, keep_going=lambda: base.read().ready)
         wait_for(lambda: not base.read().ready, "ready=False")
+        control.halt()
         reading = base.read()
         assert reading.connected and "Pause" in reading.state_text
         wait_for(lambda: base.read().ready, "ready again")
@@ -295,8 +320,9 @@ def test_the_backend_reports_leaving_manual_mode_and_does_not_resume(emulator_fa
         assert x_rest > 0.05  # it had moved before the pause
         time.sleep(1.0)
         assert base.read().pose_world[0] == x_rest  # nothing resumed on its own
-        base.send_twist(0.1, 0.0)  # a new command moves it again
+        control = ControlThread(base, 0.1, 0.0)  # new commands move it again
         wait_for(lambda: base.read().pose_world[0] > x_rest + 0.01, "motion on a new command")
+        control.halt()
     finally:
         base.disconnect()
 
@@ -325,14 +351,78 @@ def test_disconnect_sends_a_zero_twist_that_stops_the_base_at_once(emulator_fact
     obs = Observer(emu.port)
     base = MirBase("127.0.0.1", emu.port)
     base.connect()
-    base.send_twist(0.3, 0.0)
+    control = ControlThread(base, 0.3, 0.0)  # still commanding while it disconnects
     wait_for(lambda: obs.pose()[3] == pytest.approx(0.3), "cruise speed")
     time.sleep(0.3)
     x_disconnect = obs.pose()[0]
     base.disconnect()
     x_rest, _, _, _ = obs.wait_at_rest()
+    control.halt()
     assert x_rest - x_disconnect < 0.3 * 0.3 / (2 * A_MAX) + 0.04
     obs.close()
+
+
+def test_a_hung_control_thread_stops_the_base(emulator_factory) -> None:
+    """The control thread stops calling send_twist (a hang) while the connection stays up: the
+    twist expires after 0.1 s and the sender sends zero; the base stops within about
+    v·0.1 + v²/2a ≈ 0.05 m, not the ≈ 0.17 m of the emulator's own 0.5 s timeout."""
+    emu = emulator_factory()
+    obs = Observer(emu.port)
+    base = MirBase("127.0.0.1", emu.port)
+    base.connect()
+    try:
+        control = ControlThread(base, 0.3, 0.0)
+        wait_for(lambda: obs.pose()[3] == pytest.approx(0.3), "cruise speed")
+        time.sleep(0.3)
+        control.halt()
+        x_hang = obs.pose()[0]
+        x_rest, _, _, _ = obs.wait_at_rest()
+        assert x_rest - x_hang < 0.3 * 0.1 + 0.3 * 0.3 / (2 * A_MAX) + 0.05
+        assert base.read().connected  # the link stayed up: the expiry stopped it
+    finally:
+        base.disconnect()
+        obs.close()
+
+
+KILLED_CLIENT = """
+import sys, time
+from teachapp.robot.mir.base import MirBase
+base = MirBase("127.0.0.1", int(sys.argv[1]))
+base.connect()
+print("driving", flush=True)
+while True:
+    base.send_twist(0.3, 0.0)
+    time.sleep(0.002)
+"""
+
+
+def test_a_killed_client_leaves_the_base_to_the_emulator_timeout(emulator_factory) -> None:
+    """SIGKILL of a process driving the base at 0.3 m/s (no zero twist can be sent): the
+    emulator's 0.5 s command timeout stops the base, ≈ v·0.5 + v²/2a after the kill."""
+    emu = emulator_factory()
+    obs = Observer(emu.port)
+    env = dict(os.environ)
+    root = str(Path(teachapp.__file__).resolve().parents[1])
+    env["PYTHONPATH"] = os.pathsep.join(p for p in (root, env.get("PYTHONPATH")) if p)
+    client = subprocess.Popen(
+        [sys.executable, "-c", KILLED_CLIENT, str(emu.port)],
+        stdout=subprocess.PIPE,
+        text=True,
+        env=env,
+    )
+    try:
+        assert client.stdout is not None and client.stdout.readline().strip() == "driving"
+        wait_for(lambda: obs.pose()[3] == pytest.approx(0.3), "cruise speed")
+        client.kill()
+        client.wait(10)
+        x_kill = obs.pose()[0]
+        x_rest, _, _, _ = obs.wait_at_rest()
+        assert x_rest - x_kill == pytest.approx(0.3 * TIMEOUT_S + 0.3**2 / (2 * A_MAX), abs=0.06)
+    finally:
+        if client.poll() is None:
+            client.kill()
+            client.wait(10)
+        obs.close()
 
 
 def test_a_refused_port_is_one_robot_error_naming_the_address() -> None:

@@ -173,3 +173,16 @@ def test_the_cli_command_refuses_bad_input_as_a_teachapp_error() -> None:
     for args in (["mir", "--inject", "boom@1"], ["mir", "--port", "70000"]):
         with pytest.raises(InvalidInputError):
             app(args=args, standalone_mode=False)
+
+
+def test_a_twist_not_renewed_expires_to_zero() -> None:
+    """A twist set once is published until it is older than max_age_s, then as zero: a control
+    thread that stops renewing it (a hang) does not keep the base moving."""
+    published: list[tuple[float, float]] = []
+    sender = LatestTwistSender(lambda v, w: published.append((v, w)), 50.0, max_age_s=0.1)
+    sender.set(0.2, 0.1)
+    _wait(lambda: (0.2, 0.1) in published and published[-1] == (0.0, 0.0))
+    sender.close()
+    first_zero = published.index((0.0, 0.0), published.index((0.2, 0.1)))
+    assert set(published[first_zero:]) == {(0.0, 0.0)}
+    assert sender.expired >= 1

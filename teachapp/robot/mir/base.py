@@ -28,6 +28,10 @@ Rules:
 - ``/cmd_vel`` carries the latest twist at ``rate_hz`` (default 40 Hz, 25–50 Hz allowed), a
   zero twist whenever the base is not ready; :meth:`stop` sends a zero twist at once,
   :meth:`disconnect` a zero twist before it closes.
+- A twist expires ``command_max_age_s`` (default 0.1 s: 50 ticks of the 500 Hz loop) after the
+  last :meth:`send_twist`: the control loop calls it every tick, so a hung control thread stops
+  the base instead of the sender repeating its last command. (If the whole process dies, the
+  stream stops and only the MiR's own behaviour stops the base: see docs/hardware-mir.md.)
 - Ready means: connected, the last ``/robot_state`` is one of ``accept_states`` (default
   ManualControl only: a MiR that leaves manual/remote mode, pauses, enters an emergency stop or
   an error is not ready, and the reading says the MiR's state text) and the last ``/odom`` is
@@ -81,6 +85,7 @@ class MirBase:
         odom_timeout_s: float = 0.5,
         accept_states: Iterable[int] = (STATE_MANUAL_CONTROL,),
         command: bool = True,
+        command_max_age_s: float = 0.1,
     ) -> None:
         """``command=False``: read odometry and state only; /cmd_vel is never advertised or
         published (a check that must disturb nothing), :meth:`send_twist` does nothing."""
@@ -90,6 +95,8 @@ class MirBase:
             )
         if not (math.isfinite(odom_timeout_s) and odom_timeout_s > 0.0):
             raise RobotError(f"MiR odometry timeout {odom_timeout_s} s: must be > 0")
+        if not (math.isfinite(command_max_age_s) and command_max_age_s > 0.0):
+            raise RobotError(f"MiR command max age {command_max_age_s} s: must be > 0")
         self.host = host
         self.port = int(port)
         self.rate_hz = float(rate_hz)
@@ -98,6 +105,7 @@ class MirBase:
         self._odom_timeout_ns = int(self.odom_timeout_s * 1e9)
         self.accept_states = frozenset(int(s) for s in accept_states)
         self.command = bool(command)
+        self.command_max_age_s = float(command_max_age_s)
         self._lock = threading.Lock()
         self._ros: Any = None
         self._cmd_topic: Any = None
@@ -197,7 +205,9 @@ class MirBase:
             self.disconnect()
             raise RobotError(f"{self.where}: no {missing} within {self.connect_timeout_s:g} s")
         if self.command:
-            self._sender = LatestTwistSender(self._publish, self.rate_hz, name="mir-cmd-vel")
+            self._sender = LatestTwistSender(
+                self._publish, self.rate_hz, max_age_s=self.command_max_age_s, name="mir-cmd-vel"
+            )
 
     def read(self) -> BaseReading:
         """The latest odometry and state; never blocks on the network (one reference, and
@@ -212,7 +222,8 @@ class MirBase:
         return reading
 
     def send_twist(self, v_m_s: float, omega_rad_s: float) -> None:
-        """Latest wins; sent at ``rate_hz`` by the sender thread. A non-finite value is zero."""
+        """Latest wins; sent at ``rate_hz`` by the sender thread, for at most
+        ``command_max_age_s`` unless renewed. A non-finite value is zero."""
         sender = self._sender
         if sender is None:
             return

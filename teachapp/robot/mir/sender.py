@@ -2,13 +2,16 @@
 
 Usage::
 
-    sender = LatestTwistSender(publish, rate_hz=40.0)   # publish(v_m_s, omega_rad_s)
+    sender = LatestTwistSender(publish, rate_hz=40.0, max_age_s=0.1)  # publish(v, ω)
     sender.set(0.1, 0.0)      # from the control thread: one tuple assignment, never blocks
     sender.zero_now()         # zero twist, published at once (not at the next period)
     sender.close()            # stop the thread (publishes nothing more)
 
 The control loop runs at 500 Hz; a base takes commands at 25–50 Hz. Decoupling the two with one
 reference that the control thread overwrites keeps the control thread free of any network call.
+
+A twist older than ``max_age_s`` is published as zero: if the control thread hangs (or stops
+calling :meth:`~LatestTwistSender.set`), the sender does not keep repeating its last command.
 """
 
 from __future__ import annotations
@@ -24,33 +27,48 @@ Publish = Callable[[float, float], None]
 class LatestTwistSender:
     """Publishes the latest (v [m/s], ω [rad/s]) every 1/rate_hz s from its own daemon thread."""
 
-    def __init__(self, publish: Publish, rate_hz: float, *, name: str = "twist-sender") -> None:
+    def __init__(
+        self,
+        publish: Publish,
+        rate_hz: float,
+        *,
+        max_age_s: float = 0.1,
+        name: str = "twist-sender",
+    ) -> None:
         if not (math.isfinite(rate_hz) and rate_hz > 0.0):
             raise ValueError(f"rate_hz must be a positive number, got {rate_hz}")
+        if not (math.isfinite(max_age_s) and max_age_s > 0.0):
+            raise ValueError(f"max_age_s must be a positive number, got {max_age_s}")
         self._publish = publish
         self.period_s = 1.0 / rate_hz
-        self._latest: tuple[float, float] = (0.0, 0.0)
+        self._max_age_ns = int(max_age_s * 1e9)
+        self._latest: tuple[float, float, int] = (0.0, 0.0, 0)
+        """(v [m/s], ω [rad/s], monotonic time of set [ns])."""
         self._wake = threading.Event()
         self._stop = False
         self.errors = 0
         """Publish calls that raised (the thread keeps running)."""
         self.sent = 0
         """Publish calls made."""
+        self.expired = 0
+        """Periods that published zero because the latest twist was older than max_age_s."""
         self._thread = threading.Thread(target=self._run, name=name, daemon=True)
         self._thread.start()
 
     @property
     def latest(self) -> tuple[float, float]:
-        """The twist the next period will publish (v [m/s], ω [rad/s])."""
-        return self._latest
+        """The latest twist set (v [m/s], ω [rad/s]), before the age check."""
+        v, omega, _ = self._latest
+        return v, omega
 
     def set(self, v_m_s: float, omega_rad_s: float) -> None:
-        """Make (v, ω) the twist of the next periods; never blocks (one reference assignment)."""
-        self._latest = (v_m_s, omega_rad_s)
+        """Make (v, ω) the twist of the next periods (until it is older than ``max_age_s``);
+        never blocks (one reference assignment)."""
+        self._latest = (v_m_s, omega_rad_s, time.monotonic_ns())
 
     def zero_now(self) -> None:
         """Zero twist, published by the sender thread at once."""
-        self._latest = (0.0, 0.0)
+        self._latest = (0.0, 0.0, time.monotonic_ns())
         self._wake.set()
 
     def close(self, timeout_s: float = 1.0) -> None:
@@ -67,7 +85,10 @@ class LatestTwistSender:
             self._wake.clear()
             if self._stop:
                 return
-            v, omega = self._latest
+            v, omega, t_set_ns = self._latest
+            if (v != 0.0 or omega != 0.0) and time.monotonic_ns() - t_set_ns > self._max_age_ns:
+                v = omega = 0.0  # a stale command is not repeated
+                self.expired += 1
             try:
                 self._publish(v, omega)
             except Exception:  # a failed send must not end the stream of later sends
