@@ -102,9 +102,7 @@ def _plain(t_ns: int, tick: TickRecord) -> tuple[bytes, ...]:
 def _fast(encoder: TickEncoder, tick: TickRecord) -> tuple[bytes, ...]:
     packed = pack_tick(tick)
     assert packed is not None
-    out = encoder.encode(int(tick.t_ns), packed[0].tolist(), packed[1])
-    assert out is not None
-    return out
+    return encoder.encode(int(tick.t_ns), packed[0].tolist(), packed[1])
 
 
 def _same_float(a: float, b: float, tol: float) -> bool:
@@ -147,23 +145,14 @@ def test_tick_encoder_writes_the_bytes_of_the_field_by_field_encoders(tick: Tick
     _assert_tf_close(got[0], want[0], 1e-15)
 
 
-def test_tick_encoder_compiles_a_layout_per_mode_and_fault_and_stops_at_the_cap() -> None:
-    """Each (mode, fault) pair gets its own layout with the right strings; past the cap the
-    encoder returns None (the recorder then encodes field by field) instead of growing."""
+def test_tick_encoder_writes_every_mode_and_fault_past_the_compiled_layouts() -> None:
+    """Each (mode, fault) pair gets a layout with the right strings, also past the 64 kept
+    compiled: /teach/state is the plain encoding of the tick for 80 different faults."""
     encoder = TickEncoder(NAMES, FRAMES.arm_edges)
     tick = synthetic_tick(3)
-    results = []
     for k in range(80):
         tick.fault = f"fault {k}"
-        out = _fast(encoder, tick) if k < 64 else None
-        if k >= 64:
-            packed = pack_tick(tick)
-            assert packed is not None
-            out = encoder.encode(int(tick.t_ns), packed[0].tolist(), packed[1])
-        results.append(out)
-        if out is not None:
-            assert out[5] == msg.encode_controller_state(int(tick.t_ns), tick)
-    assert all(r is not None for r in results[:64]) and all(r is None for r in results[64:])
+        assert _fast(encoder, tick)[5] == msg.encode_controller_state(int(tick.t_ns), tick)
 
 
 @settings(max_examples=40, deadline=None)
@@ -293,9 +282,7 @@ def _tick_file(fast: bool, chunk_bytes: int) -> bytes:
         tick.fault = ("", "stale_sensor")[(k // 50) % 2]  # two record layouts
         packed = pack_tick(tick)
         assert packed is not None
-        encoded = encoder.encode_records(int(tick.t_ns), k, packed[0].tolist(), packed[1])
-        assert encoded is not None
-        blob, layout = encoded
+        blob, layout = encoder.encode_records(int(tick.t_ns), k, packed[0].tolist(), packed[1])
         assert layout.payloads(blob)[1:] == _plain(int(tick.t_ns), tick)[1:]
         if fast:
             appender.add_records(int(tick.t_ns), k, blob, layout)

@@ -217,27 +217,6 @@ def test_unencodable_records_are_skipped_and_reported(tmp_path: Path) -> None:
     assert len(errors) == 2 and all("cannot be encoded" in e.text for e in errors)
 
 
-@settings(max_examples=30, deadline=None)
-@given(tick=ticks())
-def test_templates_encode_like_the_field_by_field_encoders(tick: TickRecord) -> None:
-    """The per-tick message templates produce byte for byte what the plain CDR encoders do."""
-    from teachapp.recording import messages as msg
-    from teachapp.recording import tick_encoding as enc
-    from teachapp.recording.frames import FrameTree, robot_urdf_for
-
-    names = list(DESC.arm.joint_names)
-    frames = FrameTree(robot_urdf_for(DESC)[0], names)
-    tfs = frames.tick_transforms(tick.base_pose_world, tick.q_rad)
-    t = tick.t_ns
-    assert enc.TfEncoder([(x.parent, x.child) for x in tfs]).encode(t, tfs) == msg.encode_tf(t, tfs)
-    assert enc.JointStateEncoder(names).encode(t, tick) == msg.encode_joint_state(t, names, tick)
-    assert enc.OdometryEncoder().encode(t, tick) == msg.encode_odometry(t, tick)
-    assert enc.WrenchStampedEncoder("base").encode(
-        t, tick.wrench_ext_base
-    ) == msg.encode_wrench_stamped(t, "base", tick.wrench_ext_base)
-    assert enc.ControllerStateEncoder().encode(t, tick) == msg.encode_controller_state(t, tick)
-
-
 def test_info_index_reader_agrees_with_a_full_decode(tmp_path: Path) -> None:
     """`info` (message indexes, sparse chunks only) lists the same events and waypoints as a
     full decode of the file, across many chunks."""

@@ -201,6 +201,7 @@ def test_full_disk_keeps_what_was_recorded(tmp_path, monkeypatch) -> None:
     .part survives, and recover() turns it into a readable recording whose ticks are exactly the
     first ticks the loop produced (a prefix, none altered), at least half of those that fit."""
     from teachapp.errors import RecordingError
+    from teachapp.recording import part_file as part_file_module
     from teachapp.recording import writer as writer_module
     from teachapp.recording.reader import load_recording
     from teachapp.recording.recover import recover
@@ -209,14 +210,14 @@ def test_full_disk_keeps_what_was_recorded(tmp_path, monkeypatch) -> None:
     disks: list[FullDisk] = []
     real_open = open
 
-    def small_disk_open(path, mode="r", *args, **kwargs):
-        f = real_open(path, mode, *args, **kwargs)
-        if "x" in mode and str(path).endswith(".part"):
+    def small_disk_open(file, mode="r", *args, **kwargs):  # the .part's descriptor → its stream
+        f = real_open(file, mode, *args, **kwargs)
+        if "w" in mode:
             disks.append(FullDisk(f, budget))
             return disks[-1]
         return f
 
-    monkeypatch.setattr(writer_module, "open", small_disk_open, raising=False)
+    monkeypatch.setattr(part_file_module, "open", small_disk_open, raising=False)
     sim = SimulatedChimera(DESC, q0_rad=start_pose_behind(DESC))
     sim.set_operator(UpwardPull())
     rec = writer_module.DemoRecorder.create(

@@ -1,21 +1,18 @@
-"""The per-tick messages, encoded fast: templates, the packed tick and its one-call encoder.
+"""The per-tick messages, encoded fast: the packed tick and its one-call encoder.
 
 Each control tick becomes six messages (/tf, /joint_states, /odom, /wrench,
 /teach/feedback_wrench, /teach/state) whose strings and sequence lengths never change within a
 recording. This module holds
 
-- the message templates (:class:`TfEncoder`, :class:`JointStateEncoder`,
-  :class:`OdometryEncoder`, :class:`WrenchStampedEncoder`, :class:`ControllerStateEncoder`):
-  one message from a :class:`~teachapp.recording.records.TickRecord`, its numbers packed into
-  bytes encoded once;
 - the packed tick (:data:`TICK_ARRAYS`, :data:`TICK_SCALARS`, :func:`pack_tick`,
-  :func:`unpack_tick`, :func:`snapshot_tick`): the copy the recorder takes on the control
-  thread;
+  :func:`unpack_tick`): the copy the recorder takes on the control thread;
 - :class:`TickEncoder`: the six messages of a packed tick as MCAP Message records in one
-  ``struct.pack`` (appended to the file by :class:`~teachapp.recording.mcap_append.TickAppender`).
+  ``struct.pack`` (appended to the file by :class:`~teachapp.recording.mcap_append.TickAppender`):
+  the recorder's one tick path.
 
-All of them write exactly the bytes of the field-by-field encoders of
-:mod:`teachapp.recording.messages` (tests compare them).
+They write exactly the bytes of the field-by-field encoders of
+:mod:`teachapp.recording.messages` (tests compare them; /tf within 1e-15, see
+:class:`TickEncoder`).
 """
 
 from __future__ import annotations
@@ -29,17 +26,7 @@ from typing import Any
 import numpy as np
 
 from teachapp.errors import RecordingError
-from teachapp.recording.cdr import (
-    BOOL3_STRUCT,
-    F64X4_STRUCT,
-    F64X5_STRUCT,
-    F64X6_STRUCT,
-    F64X7_STRUCT,
-    F64X38_STRUCT,
-    TIME_STRUCT,
-    CdrLayout,
-    CdrWriter,
-)
+from teachapp.recording.cdr import CdrLayout
 from teachapp.recording.frames import quat_mul
 from teachapp.recording.mcap_append import (
     MCAP_OPCODE_MESSAGE,
@@ -47,171 +34,14 @@ from teachapp.recording.mcap_append import (
     MESSAGE_RECORD_HEAD,
     TickRecordsLayout,
 )
-from teachapp.recording.messages import ArmEdge, Transform, encode_controller_state, yaw_quat_xyzw
+from teachapp.recording.messages import ArmEdge
 from teachapp.recording.records import TickRecord
 from teachapp.recording.topics import FRAME_BASE, FRAME_WORLD
 
 _ZERO36 = (0.0,) * 36
 
 
-# --- templates: the per-tick messages with their fixed parts encoded once ------------------
-#
-# The layout of a CDR message depends only on its strings and sequence lengths. For the
-# per-tick topics these are fixed (frame names, joint names) or take few values (mode, fault):
-# the message is encoded once as a template, and each tick only packs its numbers into it.
-# Tests check that every template encodes exactly what the field-by-field encoder does.
-
-_MAX_STATE_TEMPLATES = 64
-
-
-def _pack_time(buf: bytearray, offset: int, t_ns: int) -> None:
-    sec, nanosec = divmod(int(t_ns), 1_000_000_000)
-    TIME_STRUCT.pack_into(buf, offset, sec, nanosec)
-
-
-class TfEncoder:
-    """tf2_msgs/msg/TFMessage for a fixed list of (parent, child) edges."""
-
-    def __init__(self, edges: Sequence[tuple[str, str]]) -> None:
-        w = CdrWriter()
-        w.uint32(len(edges))
-        self._slots: list[tuple[int, int]] = []
-        for parent, child in edges:
-            t_off = w.reserve(4, 8)
-            w.string(parent)
-            w.string(child)
-            self._slots.append((t_off, w.reserve(8, 56)))
-        self._template = w.data()
-        self.edges = tuple(edges)
-
-    def encode(self, t_ns: int, transforms: Sequence[Transform]) -> bytes:
-        if len(transforms) != len(self._slots):
-            raise ValueError("a TF message template got a different number of transforms")
-        buf = bytearray(self._template)
-        for (t_off, d_off), tf in zip(self._slots, transforms, strict=True):
-            _pack_time(buf, t_off, t_ns)
-            F64X7_STRUCT.pack_into(buf, d_off, *tf.translation_m, *tf.quat_xyzw)
-        return bytes(buf)
-
-
-class JointStateEncoder:
-    """sensor_msgs/msg/JointState of six named joints (position, velocity; effort empty)."""
-
-    def __init__(self, names: Sequence[str]) -> None:
-        w = CdrWriter()
-        self._t = w.reserve(4, 8)
-        w.string("")
-        w.string_seq(names)
-        w.uint32(6)
-        self._q = w.reserve(8, 48)
-        w.uint32(6)
-        self._qd = w.reserve(8, 48)
-        w.uint32(0)
-        self._template = w.data()
-
-    def encode(self, t_ns: int, tick: TickRecord) -> bytes:
-        buf = bytearray(self._template)
-        _pack_time(buf, self._t, t_ns)
-        F64X6_STRUCT.pack_into(buf, self._q, *tick.q_rad.tolist())
-        F64X6_STRUCT.pack_into(buf, self._qd, *tick.qd_rad_s.tolist())
-        return bytes(buf)
-
-
-class OdometryEncoder:
-    """nav_msgs/msg/Odometry of the base (as :func:`encode_odometry`)."""
-
-    def __init__(self) -> None:
-        w = CdrWriter()
-        self._t = w.reserve(4, 8)
-        w.string(FRAME_WORLD)
-        w.string(FRAME_BASE)
-        self._pose = w.reserve(8, 56)
-        w.reserve(8, 36 * 8)
-        self._twist = w.reserve(8, 48)
-        w.reserve(8, 36 * 8)
-        self._template = w.data()
-
-    def encode(self, t_ns: int, tick: TickRecord) -> bytes:
-        x, y, theta = tick.base_pose_world.tolist()
-        v, omega = tick.base_twist_base.tolist()
-        buf = bytearray(self._template)
-        _pack_time(buf, self._t, t_ns)
-        F64X7_STRUCT.pack_into(buf, self._pose, x, y, 0.0, *yaw_quat_xyzw(theta))
-        F64X6_STRUCT.pack_into(buf, self._twist, v, 0.0, 0.0, 0.0, 0.0, omega)
-        return bytes(buf)
-
-
-class WrenchStampedEncoder:
-    """geometry_msgs/msg/WrenchStamped in one frame."""
-
-    def __init__(self, frame_id: str) -> None:
-        w = CdrWriter()
-        self._t = w.reserve(4, 8)
-        w.string(frame_id)
-        self._w = w.reserve(8, 48)
-        self._template = w.data()
-
-    def encode(self, t_ns: int, wrench: np.ndarray) -> bytes:
-        buf = bytearray(self._template)
-        _pack_time(buf, self._t, t_ns)
-        F64X6_STRUCT.pack_into(buf, self._w, *wrench.tolist())
-        return bytes(buf)
-
-
-class ControllerStateEncoder:
-    """teachapp_msgs/msg/ControllerState, one template per (mode, fault) pair."""
-
-    def __init__(self) -> None:
-        self._templates: dict[tuple[str, str], tuple[bytes, tuple[int, ...]]] = {}
-
-    def _template(self, mode: str, fault: str) -> tuple[bytes, tuple[int, ...]] | None:
-        key = (mode, fault)
-        found = self._templates.get(key)
-        if found is None:
-            if len(self._templates) >= _MAX_STATE_TEMPLATES:
-                return None
-            w = CdrWriter()
-            t = w.reserve(4, 8)
-            w.string(FRAME_BASE)
-            w.string(mode)
-            a = w.reserve(8, 40)
-            b = w.reserve(1, 3)
-            c = w.reserve(8, 32)
-            d = w.reserve(1, 1)
-            w.string(fault)
-            e = w.reserve(8, 38 * 8)
-            found = (w.data(), (t, a, b, c, d, e))
-            self._templates[key] = found
-        return found
-
-    def encode(self, t_ns: int, tick: TickRecord) -> bytes:
-        found = self._template(tick.mode, tick.fault)
-        if found is None:
-            return encode_controller_state(t_ns, tick)
-        template, (t, a, b, c, d, e) = found
-        buf = bytearray(template)
-        _pack_time(buf, t, t_ns)
-        F64X5_STRUCT.pack_into(
-            buf, a, tick.r_m, tick.beta_rad, tick.f_radial_n, tick.f_mir_n, tick.tau_mir_nm
-        )
-        BOOL3_STRUCT.pack_into(
-            buf, b, tick.elbow_guard_active, tick.wrist_guard_active, tick.shoulder_guard_active
-        )
-        F64X4_STRUCT.pack_into(buf, c, tick.elbow, tick.wrist, tick.shoulder_m, tick.det_j)
-        buf[d] = 1 if tick.protective_stop else 0
-        F64X38_STRUCT.pack_into(
-            buf,
-            e,
-            *tick.qd_cmd_rad_s.tolist(),
-            float(tick.base_pose_world[2]),
-            *tick.tcp_position_world_m.tolist(),
-            *tick.tcp_quat_world_xyzw.tolist(),
-            *tick.wrench_spring_base.tolist(),
-            *tick.wrench_elbow_base.tolist(),
-            *tick.wrench_wrist_base.tolist(),
-            *tick.wrench_shoulder_base.tolist(),
-        )
-        return bytes(buf)
+_MAX_STATE_TEMPLATES = 64  # (mode, fault) layouts kept compiled
 
 
 # --- the packed tick and its one-call encoder ----------------------------------------------
@@ -277,7 +107,6 @@ if (
     raise RecordingError("TickRecord field order does not match the packed-tick encoders")
 
 
-_TICK_FIELDS = tuple(TickRecord.__dataclass_fields__)
 _ARRAY_FIELDS = tuple(name for name, _ in TICK_ARRAYS)
 _ARRAY_SLICES = tuple((name, slice(_OFF[name], _OFF[name] + n)) for name, n in TICK_ARRAYS)
 _get_arrays = attrgetter(*_ARRAY_FIELDS)
@@ -286,7 +115,8 @@ _get_scalars = attrgetter(*TICK_SCALARS)
 
 def pack_tick(tick: TickRecord) -> tuple[np.ndarray, tuple[Any, ...]] | None:
     """The tick as (all arrays in one new vector, the scalar fields): the cheapest copy that
-    owns its data (≈ 2 µs). None if an array has an unexpected shape (then copy field by field)."""
+    owns its data (≈ 2 µs). None if an array has an unexpected shape (the recorder reports
+    such a tick as a bad record)."""
     try:
         flat = np.concatenate(_get_arrays(tick))
     except (ValueError, TypeError):
@@ -307,14 +137,6 @@ def unpack_tick(flat: np.ndarray, scalars: tuple[Any, ...]) -> TickRecord:
     return tick
 
 
-def snapshot_tick(tick: TickRecord) -> TickRecord:
-    """A copy of ``tick`` that owns its arrays (the loop may reuse its buffers)."""
-    copy = TickRecord(*[getattr(tick, name) for name in _TICK_FIELDS])
-    for name in _ARRAY_FIELDS:
-        setattr(copy, name, np.array(getattr(tick, name), dtype=float))
-    return copy
-
-
 class TickEncoder:
     """The six per-tick messages of a packed tick in one ``Struct.pack`` (section comment).
 
@@ -323,7 +145,7 @@ class TickEncoder:
     byte; /tf equals :func:`encode_tf` of :meth:`FrameTree.tick_transforms` but for the rounding
     of the joint quaternions (origin ⊗ Rot(axis, q) as sin(q/2)·u + cos(q/2)·origin with
     u = origin ⊗ axis: within 1e-15 of the other product; identical on the UR models). One
-    layout per (mode, fault) pair, at most 64.
+    layout per (mode, fault) pair (the first 64 kept compiled).
     """
 
     def __init__(
@@ -397,13 +219,12 @@ class TickEncoder:
         lay.slot("d", 38)
         return lay.compile()
 
-    def _records_layout(self, mode: str, fault: str) -> TickRecordsLayout | None:
-        """The struct of the six MCAP records of a tick in (mode, fault); None past the cap."""
+    def _records_layout(self, mode: str, fault: str) -> TickRecordsLayout:
+        """The struct of the six MCAP records of a tick in (mode, fault); compiled once and
+        kept for the first :data:`_MAX_STATE_TEMPLATES` pairs, compiled per tick past them."""
         key = (mode, fault)
         found = self._records.get(key)
         if found is None:
-            if len(self._records) >= _MAX_STATE_TEMPLATES:
-                return None
             state, state_c = self._state_layout(mode, fault)
             packers = (self._tf, self._js, self._odom, self._wrench, self._wrench, state)
             fmt = ["<"]
@@ -424,20 +245,18 @@ class TickEncoder:
                 tuple(offsets),
                 tuple(p.size for p in packers),
             )
-            self._records[key] = found
+            if len(self._records) < _MAX_STATE_TEMPLATES:
+                self._records[key] = found
         return found
 
     def encode_records(
         self, t_ns: int, sequence: int, v: Sequence[float], s: Sequence[Any]
-    ) -> tuple[bytes, TickRecordsLayout] | None:
+    ) -> tuple[bytes, TickRecordsLayout]:
         """The six per-tick messages of a packed tick (vector ``v`` as a list, scalars ``s``)
         stamped ``t_ns`` [ns], as six MCAP Message records (opcode, length, the channel ids
         given to the constructor, ``sequence``, log and publish time ``max(t_ns, 0)``) in one
-        ``struct.pack``: (the bytes, their layout). None if the (mode, fault) pair is one too
-        many for a compiled layout (then encode field by field)."""
+        ``struct.pack``: (the bytes, their layout)."""
         records = self._records_layout(s[_S_MODE], s[_S_FAULT])
-        if records is None:
-            return None
         t_log = t_ns if t_ns > 0 else 0
         sec, nsec = divmod(t_ns, 1_000_000_000)
         x, y, theta = v[_POSE], v[_POSE + 1], v[_POSE + 2]
@@ -479,11 +298,8 @@ class TickEncoder:
         )  # fmt: skip
         return records.packer.pack(*args), records
 
-    def encode(self, t_ns: int, v: Sequence[float], s: Sequence[Any]) -> tuple[bytes, ...] | None:
+    def encode(self, t_ns: int, v: Sequence[float], s: Sequence[Any]) -> tuple[bytes, ...]:
         """(/tf, /joint_states, /odom, /wrench, /teach/feedback_wrench, /teach/state): the
         messages of :meth:`encode_records` without their record headers."""
-        found = self.encode_records(t_ns, 0, v, s)
-        if found is None:
-            return None
-        blob, records = found
+        blob, records = self.encode_records(t_ns, 0, v, s)
         return records.payloads(blob)
