@@ -233,7 +233,9 @@ class _Host:
         from teachapp.recording.writer import DemoRecorder
 
         if self.recorder is not None:
-            raise RecordingError("already recording")
+            if self.recorder.failure is None:
+                raise RecordingError("already recording")
+            self._drop_failed_recording()
         recorder = DemoRecorder.create(
             path,
             description=self.spec.desc,
@@ -241,6 +243,8 @@ class _Host:
             task=task,
             note=note,
             rate_hz=None,  # every tick
+            blocking=False,  # the control thread never waits for the disk: drop and count
+            on_failure=self._recording_failed,
         )
         try:
             self.on_control(lambda loop: loop.add_sink(recorder))
@@ -258,6 +262,33 @@ class _Host:
             self.on_control(lambda loop: loop.remove_sink(recorder))
         final: Path = recorder.close()
         return final
+
+    def _drop_failed_recording(self) -> None:
+        """Let go of a recording whose storage failed (its ``.part`` stays for recover)."""
+        recorder, self.recorder = self.recorder, None
+        if recorder is not None:
+            with contextlib.suppress(Exception):
+                self.on_control(lambda loop: loop.remove_sink(recorder))
+            with contextlib.suppress(Exception):
+                recorder.close()  # raises RecordingError: it failed
+
+    def _recording_failed(self, failure: Any) -> None:
+        """The recording's storage failed (a full disk, a vanished folder; on the writer
+        thread): let go of the hand, halt, and say so in an event the server shows. The
+        control loop goes on; a new recording can start once the storage is back."""
+        from teachapp.recording.part_file import RECORDING_FAILED
+
+        self.hand.release()
+
+        def run(loop: Any) -> None:
+            loop.halt()
+            t_ns = loop.last_tick.t_ns if loop.last_tick is not None else 0
+            loop.emit_event(
+                EventRecord(t_ns=t_ns, level=EventLevel.ERROR, kind=RECORDING_FAILED,
+                            text=failure.text)
+            )  # fmt: skip
+
+        self.runner.submit(run)  # not waited for: this is the writer thread
 
     def cmd_stats(self) -> Any:
         return self.runner.stats()

@@ -493,6 +493,15 @@ class TeachApp:
                 told_error = True  # every page says so: what it shows is frozen from here on
                 for client in list(self.server.get_clients().values()):
                     notify(client, "Control stopped", str(self.session.error), "red", None)
+            failure = self.session.take_recording_failure()
+            if failure is not None:  # the disk is full or the folder gone: the robot halted
+                print(f"teachapp: {failure.text}", flush=True)
+                for client in list(self.server.get_clients().values()):
+                    notify(client, "Recording stopped", failure.text, "red", None)
+                try:  # its .part is listed, to recover
+                    self.recordings.refresh()
+                except Exception as exc:
+                    print(f"teachapp: recordings list not refreshed: {exc!r}")
             tick = self.session.view.latest
             if tick is not None and tick is not last_tick:
                 try:

@@ -31,6 +31,7 @@ from numpy.typing import NDArray
 from teachapp.control.params import ControllerParams, GuardProfileName, load_params
 from teachapp.errors import RecordingError, TeachappError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.recording.part_file import RECORDING_FAILED
 from teachapp.recording.records import EventLevel, EventRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend
 from teachapp.robot.operator import SpringHand
@@ -155,6 +156,8 @@ class TeachSession:
         )
         self.hand = HandProxy(self.process)
         self._recording_path: Path | None = None
+        self.recording_failures: deque[EventRecord] = deque(maxlen=20)
+        """``recording_failed`` events not shown on the page yet (take_recording_failure)."""
         self._rec_lock = threading.Lock()
         self._started = False
         self.realtime_priority = ""
@@ -166,6 +169,10 @@ class TeachSession:
     def _on_event(self, event: EventRecord) -> None:
         self.recent_events.append(event)
         self.view.log_event(event)
+        if event.kind == RECORDING_FAILED:  # the control process halted and let go already
+            self._recording_path = None  # (no lock: start_recording may hold it, waiting for
+            self.recording_failures.append(event)  # this very thread to bring its reply)
+            self.hand.release()
 
     # --- lifecycle ------------------------------------------------------------------------
     def start(self) -> None:
@@ -323,6 +330,14 @@ class TeachSession:
             self.process.call("start_recording", path, task.strip(), note)
             self._recording_path = path
             return path
+
+    def take_recording_failure(self) -> EventRecord | None:
+        """The oldest recording that stopped because its storage failed (a full disk, a
+        vanished folder) and that was not taken yet, or None. The robot was halted then."""
+        try:
+            return self.recording_failures.popleft()
+        except IndexError:
+            return None
 
     def stop_recording(self) -> Path | None:
         """Finish the recording; returns the final ``.mcap`` path, or None if not recording."""
