@@ -110,6 +110,14 @@ class DemoRecorder:
         # rec.path is the finished NAME.mcap
     """
 
+    log_tick: Callable[[TickRecord], None]
+    """Queue a copy of the tick, or drop it (:class:`RecordQueue`); a tick skipped by
+    ``rate_hz`` costs ~nothing. Control thread."""
+    log_event: Callable[[EventRecord], None]
+    """Queue an event (kept within the event reserve). Control thread."""
+    log_waypoint: Callable[[WaypointRecord], None]
+    """Queue a waypoint (kept within the event reserve). Control thread."""
+
     def __init__(
         self,
         part: PartFile,
@@ -140,6 +148,10 @@ class DemoRecorder:
             queue_ticks=queue_ticks, rate_hz=rate_hz, blocking=blocking,
             writer_alive=self._writer_alive,
         )  # fmt: skip
+        # The TickSink calls are the queue's own (no call in between on the control thread).
+        self.log_tick = self._queue.log_tick
+        self.log_event = self._queue.log_event
+        self.log_waypoint = self._queue.log_waypoint
         self._sink = McapSink(
             part.stream, name=part.final_path.name, description=description, params=params,
             metadata=metadata, urdf=urdf, chunk_bytes=chunk_bytes,
@@ -240,19 +252,6 @@ class DemoRecorder:
             raise
 
     # ------------------------------------------------------------------ TickSink (control thread)
-
-    def log_tick(self, tick: TickRecord) -> None:
-        """Queue a copy of the tick, or drop it (module docstring); skipped ticks (``rate_hz``)
-        cost ~nothing."""
-        self._queue.log_tick(tick)
-
-    def log_event(self, event: EventRecord) -> None:
-        """Queue an event (kept within the event reserve)."""
-        self._queue.log_event(event)
-
-    def log_waypoint(self, waypoint: WaypointRecord) -> None:
-        """Queue a waypoint (kept within the event reserve)."""
-        self._queue.log_waypoint(waypoint)
 
     def faster_than_real_time(self, t_ns: int) -> bool:
         """The producer's control clock runs more than twice as fast as the wall clock."""
