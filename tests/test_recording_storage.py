@@ -185,8 +185,10 @@ def test_a_full_disk_stops_the_recording_keeps_the_part_and_says_so(
     assert failures[0].reason == "No space left on device"
     assert failures[0].part_path == part and "teachapp recover" in failures[0].text
     assert rec.closed
+    queued = rec.queue_length  # what was queued before the failure stays unwritten
     rec.log_tick(synthetic_tick(i))
-    assert rec.queue_length == 0
+    rec.log_waypoint(waypoint(2, i, "too late"))
+    assert rec.queue_length == queued
     with pytest.raises(RecordingError, match="recover"):
         rec.close()
     recovered = load_recording(recover(part))
