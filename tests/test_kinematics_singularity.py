@@ -156,7 +156,7 @@ def test_nearest_is_the_smallest_normalised_distance(
     """nearest_singularity picks the smallest of |sin q3|, |sin q5|, |S| / (|a2|+|a3|+d5)."""
     arm = ARM_MODELS[name]
     scores = {"elbow": elbow, "wrist": wrist, "shoulder": abs(shoulder) / shoulder_scale_m(arm)}
-    got = nearest_singularity(arm, elbow, wrist, shoulder)
+    got = nearest_singularity(elbow, wrist, shoulder, shoulder_scale_m(arm))
     assert scores[got] == min(scores.values())
 
 

@@ -190,7 +190,9 @@ def test_every_nearest_singularity_is_the_smallest_normalised_distance(
         "shoulder": abs(_ORACLES[name].shoulder_m(q)) / shoulder_scale_m(desc.arm),
     }
     smallest = min(scores.values())
-    for got in (singularity_report(desc.arm, q).nearest, ArmKinematics(desc).update_full(q)[1].nearest):
+    report = singularity_report(desc.arm, q)
+    _, measures = ArmKinematics(desc).update_full(q)
+    for got in (report.nearest, measures.nearest):
         assert scores[got] == pytest.approx(smallest, abs=1e-12)
 
 

@@ -53,6 +53,7 @@ from teachapp.control.projection import project_to_base
 from teachapp.control.spring import spring_force
 from teachapp.control.zones import Mode, zone_of
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, ArmState, RobotDescription
+from teachapp.kinematics.singularity import det_j_of_factors
 from teachapp.robot.backend import RobotCommand
 from teachapp.safety.barrier import shoulder_guard_force
 
@@ -221,7 +222,7 @@ def controller_step(
     # Singularity measures (§2.2).
     s3, s5 = math.sin(float(q[2])), math.sin(float(q[4]))
     if g.det_j_closed_form:
-        det_j = g.a2_m * g.a3_m * s3 * s5 * shoulder
+        det_j = det_j_of_factors(g.a2_m, g.a3_m, s3, s5, shoulder)
     else:
         det_j = float(np.linalg.det(jac))
 

@@ -30,8 +30,10 @@ from pydantic import BaseModel, ConfigDict, Field
 from teachapp.kinematics.arm_models import DEFAULT_MODEL, ArmModel, get_arm_model
 from teachapp.kinematics.singularity import (
     SingularityMeasures,
-    SingularityName,
+    det_j_of_factors,
+    nearest_singularity,
     shoulder_metric_m,
+    shoulder_metric_of_m,
     shoulder_scale_m,
 )
 
@@ -264,9 +266,7 @@ class ArmKinematics:
             p56_base_m=oMf[self.p56_id].homogeneous[:3, 3],
             elbow=abs(math.sin(q3)),
             wrist=abs(math.sin(q5)),
-            shoulder_m=self._a2 * math.cos(q2)
-            + self._a3 * math.cos(q2 + q3)
-            + self._d5 * math.sin(q2 + q3 + q4),
+            shoulder_m=shoulder_metric_of_m(self._a2, self._a3, self._d5, q2, q3, q4),
         )
 
     def update_full(self, q_rad: Array) -> tuple[ArmState, SingularityMeasures]:
@@ -307,21 +307,14 @@ class ArmKinematics:
         sv = np.linalg.svd(jac_flange, compute_uv=False)
         s3, s5 = math.sin(state.q_rad[2]), math.sin(state.q_rad[4])
         elbow, wrist, shoulder = state.elbow, state.wrist, state.shoulder_m
-        shoulder_n = abs(shoulder) / self._shoulder_scale_m
-        if elbow <= wrist and elbow <= shoulder_n:
-            nearest: SingularityName = "elbow"
-        elif wrist <= shoulder_n:
-            nearest = "wrist"
-        else:
-            nearest = "shoulder"
         return SingularityMeasures(
-            det_j=self._a2 * self._a3 * s3 * s5 * shoulder,
+            det_j=det_j_of_factors(self._a2, self._a3, s3, s5, shoulder),
             manipulability=float(sv.prod()),
             sigma_min=float(sv[5]),
             elbow=elbow,
             wrist=wrist,
             shoulder_m=shoulder,
-            nearest=nearest,
+            nearest=nearest_singularity(elbow, wrist, shoulder, self._shoulder_scale_m),
         )
 
     def shoulder_metric_m(self, q_rad: Array) -> float:

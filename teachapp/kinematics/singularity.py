@@ -20,6 +20,7 @@ Which singularity is *nearest* compares the three on one dimensionless scale:
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Literal
 
@@ -33,18 +34,72 @@ Array = NDArray[np.float64]
 SingularityName = Literal["elbow", "wrist", "shoulder"]
 
 
-def shoulder_metric_m(arm: ArmModel, q_rad: Array) -> float:
-    """S = a2 cos q2 + a3 cos(q2+q3) + d5 sin(q2+q3+q4) [m] (Eq. 4's third factor, §2.2)."""
-    q2, q3, q4 = float(q_rad[1]), float(q_rad[2]), float(q_rad[3])
-    return arm.a2 * math.cos(q2) + arm.a3 * math.cos(q2 + q3) + arm.d5 * math.sin(q2 + q3 + q4)
+def shoulder_metric_of_m(
+    a2_m: float, a3_m: float, d5_m: float, q2_rad: float, q3_rad: float, q4_rad: float
+) -> float:
+    """S = a2 cos q2 + a3 cos(q2+q3) + d5 sin(q2+q3+q4) [m] (Eq. 4's third factor, §2.2).
 
-
-def det_j_closed_form(arm: ArmModel, q_rad: Array) -> float:
-    """det J = a2 · a3 · sin q3 · sin q5 · S of the geometric flange Jacobian in Σ_M [m³].
-
-    The Plücker-line Jacobian of Eq. 1–3 has the opposite sign (the spec's −a2·a3·…).
+    The one definition of S, on plain floats for the 500 Hz callers (which keep a2, a3, d5 as
+    floats: reading them from the pydantic :class:`ArmModel` costs more than the formula).
     """
-    return arm.a2 * arm.a3 * math.sin(q_rad[2]) * math.sin(q_rad[4]) * shoulder_metric_m(arm, q_rad)
+    return (
+        a2_m * math.cos(q2_rad)
+        + a3_m * math.cos(q2_rad + q3_rad)
+        + d5_m * math.sin(q2_rad + q3_rad + q4_rad)
+    )
+
+
+def shoulder_metric_m(arm: ArmModel, q_rad: Sequence[float] | Array) -> float:
+    """S [m] of ``arm`` at ``q_rad`` (6 angles [rad]): :func:`shoulder_metric_of_m`."""
+    return shoulder_metric_of_m(
+        arm.a2, arm.a3, arm.d5, float(q_rad[1]), float(q_rad[2]), float(q_rad[3])
+    )
+
+
+def shoulder_metric_gradient(
+    a2_m: float, a3_m: float, d5_m: float, q2_rad: float, q3_rad: float, q4_rad: float
+) -> tuple[float, float, float, float]:
+    """(S [m], ∂S/∂q2, ∂S/∂q3, ∂S/∂q4 [m/rad]); S by :func:`shoulder_metric_of_m`.
+
+    ∂S/∂q4 = d5 cos(q2+q3+q4),  ∂S/∂q3 = −a3 sin(q2+q3) + ∂S/∂q4,
+    ∂S/∂q2 = −a2 sin q2 + ∂S/∂q3.
+    """
+    ds4 = d5_m * math.cos(q2_rad + q3_rad + q4_rad)
+    ds3 = -a3_m * math.sin(q2_rad + q3_rad) + ds4
+    ds2 = -a2_m * math.sin(q2_rad) + ds3
+    return shoulder_metric_of_m(a2_m, a3_m, d5_m, q2_rad, q3_rad, q4_rad), ds2, ds3, ds4
+
+
+def det_j_of_factors(
+    a2_m: float, a3_m: float, sin_q3: float, sin_q5: float, shoulder_m: float
+) -> float:
+    """det J = a2 · a3 · sin q3 · sin q5 · S [m³] of the geometric flange Jacobian (Eq. 4).
+
+    The one definition of the closed form, for callers that have the factors already. The
+    Plücker-line Jacobian of Eq. 1–3 has the opposite sign (the spec's −a2·a3·…).
+    """
+    return a2_m * a3_m * sin_q3 * sin_q5 * shoulder_m
+
+
+def det_j_closed_form(arm: ArmModel, q_rad: Sequence[float] | Array) -> float:
+    """det J of the geometric flange Jacobian in Σ_M at ``q_rad`` [m³]: :func:`det_j_of_factors`."""
+    return det_j_of_factors(
+        arm.a2,
+        arm.a3,
+        math.sin(q_rad[2]),
+        math.sin(q_rad[4]),
+        shoulder_metric_m(arm, q_rad),
+    )
+
+
+def singular_angle_offset_rad(q_rad: float) -> float:
+    """q − kπ for the nearest multiple kπ, in [−π/2, π/2] [rad].
+
+    q3 and q5 are singular at every multiple of π (sin = 0: stretched and folded elbow, wrist
+    axes 4 and 6 parallel); the magnitude is the angle left to the nearest one, the sign says
+    from which side it is approached.
+    """
+    return math.remainder(q_rad, math.pi)
 
 
 def shoulder_scale_m(arm: ArmModel) -> float:
@@ -53,15 +108,19 @@ def shoulder_scale_m(arm: ArmModel) -> float:
 
 
 def nearest_singularity(
-    arm: ArmModel, elbow: float, wrist: float, shoulder_m: float
+    elbow: float, wrist: float, shoulder_m: float, shoulder_scale_m: float
 ) -> SingularityName:
-    """The singularity with the smallest normalised distance (module docstring)."""
-    scores: dict[SingularityName, float] = {
-        "elbow": abs(elbow),
-        "wrist": abs(wrist),
-        "shoulder": abs(shoulder_m) / shoulder_scale_m(arm),
-    }
-    return min(scores, key=lambda k: scores[k])
+    """The singularity with the smallest normalised distance (module docstring).
+
+    ``elbow`` = |sin q3|, ``wrist`` = |sin q5|, ``shoulder_m`` = S [m] and ``shoulder_scale_m``
+    the arm's :func:`shoulder_scale_m`; a tie goes to the first of elbow, wrist, shoulder.
+    """
+    shoulder = abs(shoulder_m) / shoulder_scale_m
+    if elbow <= wrist and elbow <= shoulder:
+        return "elbow"
+    if wrist <= shoulder:
+        return "wrist"
+    return "shoulder"
 
 
 @dataclass(slots=True)
@@ -143,7 +202,7 @@ def singularity_report(arm: ArmModel, q_rad: Array) -> SingularityReport:
         det_j=float(np.linalg.det(jac)),
         manipulability=float(np.prod(sv)),
         sigma_min=float(sv[-1]),
-        nearest=nearest_singularity(arm, elbow, wrist, shoulder),
+        nearest=nearest_singularity(elbow, wrist, shoulder, shoulder_scale_m(arm)),
         p56_m=(float(p56[0]), float(p56[1]), float(p56[2])),
         flange_m=(float(flange[0]), float(flange[1]), float(flange[2])),
     )

@@ -48,6 +48,7 @@ from numpy.typing import NDArray
 
 from teachapp.errors import InvalidInputError, RobotError
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
+from teachapp.kinematics.singularity import shoulder_metric_of_m
 from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
 from teachapp.robot.operator import NoHand, OperatorModel
 
@@ -127,6 +128,7 @@ class SimulatedChimera(RobotBackend):
         self._q_min_list = [float(v) for v in desc.arm.q_min_rad]
         self._q_max_list = [float(v) for v in desc.arm.q_max_rad]
         self._qd_max_list = [float(v) for v in desc.arm.qd_max_rad_s]
+        self._a2_a3_d5_m = (desc.arm.a2, desc.arm.a3, desc.arm.d5)  # plain floats for S
         self._rng = np.random.default_rng(self.config.seed)
         self._bias = np.array(self.config.sensor_bias_sensor, dtype=float)
         self._has_bias = bool(np.any(self._bias != 0.0))
@@ -288,12 +290,8 @@ class SimulatedChimera(RobotBackend):
 
     def _singularity_metrics(self) -> tuple[float, float, float]:
         q = self._q_list
-        arm = self.desc.arm
-        s = (
-            arm.a2 * math.cos(q[1])
-            + arm.a3 * math.cos(q[1] + q[2])
-            + arm.d5 * math.sin(q[1] + q[2] + q[3])
-        )
+        a2, a3, d5 = self._a2_a3_d5_m
+        s = shoulder_metric_of_m(a2, a3, d5, q[1], q[2], q[3])
         return abs(math.sin(q[2])), abs(math.sin(q[4])), abs(s)
 
     def _sample_sensor(self) -> None:

@@ -97,7 +97,9 @@ class SafetyConfig(BaseModel):
         default=0.05,
         ge=0.0,
         lt=1.5,
-        description="Commands brake so that |q3| stays ≥ this (elbow: q3 = 0) [rad]; 0: off.",
+        description=(
+            "Commands brake so that q3 stays this far from 0 and ±π (elbow) [rad]; 0: off."
+        ),
     )
     wrist_keepout_rad: float = Field(
         default=0.05,

@@ -15,8 +15,8 @@ Per tick, with limits ū (speeds), a (accelerations), dt the control period:
                  [q_min + m, q_max − m],
                  v_allowed = min(a (√(dt²/4 + 2 d / a) − dt/2), d / dt)
                  s_p = min(1, min_k v_allowed,k / |u_k|)                u ← s_p u
-                 (the same braking law on the singularity keep-outs: |q3|, q5's distance
-                 from 0 / ±π and |S|, :func:`singularity_scale`)
+                 (the same braking law on the singularity keep-outs: the distances of q3
+                 and q5 from the nearest multiple of π and |S|, :func:`singularity_scale`)
 3. acceleration: Δ = u − u_prev,  κ = min(1, min_k a_k dt / |Δ_k|),  u ← u_prev + κ Δ
 4. position again (hard), on the rate-limited command (braking may need it).
 
@@ -37,6 +37,7 @@ from collections.abc import Sequence
 
 from teachapp.errors import InvalidInputError
 from teachapp.kinematics.arm_models import ArmModel
+from teachapp.kinematics.singularity import shoulder_metric_gradient, singular_angle_offset_rad
 from teachapp.safety.config import SafetyConfig
 
 N_CMD = 8
@@ -121,34 +122,31 @@ def singularity_keepouts(
 ) -> list[Constraint]:
     """The singularity keep-outs at ``q_rad`` as approach constraints (``CONTROL_SPEC.md`` §2.2).
 
-    - elbow:    |q3| ≥ ``elbow_keepout_rad``            (approach rate −sign(q3) q̇3)
-    - wrist:    |q5 − nearest kπ| ≥ ``wrist_keepout_rad`` (approach rate −sign(r5) q̇5)
-    - shoulder: |S| ≥ ``shoulder_keepout_m``             (approach rate −sign(S) ∇S · q̇)
+    - elbow:    |r3| ≥ ``elbow_keepout_rad``,  r3 = q3 − nearest kπ (approach rate −sign(r3) q̇3)
+    - wrist:    |r5| ≥ ``wrist_keepout_rad``,  r5 = q5 − nearest kπ (approach rate −sign(r5) q̇5)
+    - shoulder: |S| ≥ ``shoulder_keepout_m``                      (approach rate −sign(S) ∇S · q̇)
 
-    with S = a2 c2 + a3 c23 + d5 s234, ∂S/∂q2 = −a2 s2 − a3 s23 + d5 c234,
-    ∂S/∂q3 = −a3 s23 + d5 c234, ∂S/∂q4 = d5 c234. A keep-out of 0 is off.
+    q3 and q5 are singular at every multiple of π (stretched and folded elbow; wrist axes 4 and
+    6 parallel), :func:`~teachapp.kinematics.singularity.singular_angle_offset_rad`; S and ∇S
+    are :func:`~teachapp.kinematics.singularity.shoulder_metric_gradient`. A keep-out of 0 is
+    off.
     """
     out: list[Constraint] = []
-    q3, q5 = q_rad[2], q_rad[4]
     if config.elbow_keepout_rad > 0.0:
-        sign = -1.0 if q3 >= 0.0 else 1.0
+        r3 = singular_angle_offset_rad(q_rad[2])
+        sign = -1.0 if r3 >= 0.0 else 1.0
         out.append(
-            (abs(q3) - config.elbow_keepout_rad, config.joint_accel_max_rad_s2[2], ((2, sign),))
+            (abs(r3) - config.elbow_keepout_rad, config.joint_accel_max_rad_s2[2], ((2, sign),))
         )
     if config.wrist_keepout_rad > 0.0:
-        r5 = math.remainder(q5, math.pi)
+        r5 = singular_angle_offset_rad(q_rad[4])
         sign = -1.0 if r5 >= 0.0 else 1.0
         out.append(
             (abs(r5) - config.wrist_keepout_rad, config.joint_accel_max_rad_s2[4], ((4, sign),))
         )
     if config.shoulder_keepout_m > 0.0:
-        q2, q4 = q_rad[1], q_rad[3]
         a2, a3, d5 = arm.a_m[1], arm.a_m[2], arm.d_m[4]
-        s23, c234 = math.sin(q2 + q3), math.cos(q2 + q3 + q4)
-        shoulder = a2 * math.cos(q2) + a3 * math.cos(q2 + q3) + d5 * math.sin(q2 + q3 + q4)
-        ds4 = d5 * c234
-        ds3 = -a3 * s23 + ds4
-        ds2 = -a2 * math.sin(q2) + ds3
+        shoulder, ds2, ds3, ds4 = shoulder_metric_gradient(a2, a3, d5, q_rad[1], q_rad[2], q_rad[3])
         sign = -1.0 if shoulder >= 0.0 else 1.0
         out.append(
             (
@@ -185,7 +183,7 @@ def singularity_scale(
     (:func:`singularity_keepouts`), each approached no faster than :func:`braking_speed`.
 
     This is the supervisor's last line before the robot's own stop; the controller's guards
-    (:mod:`teachapp.safety.barrier`) are the first.
+    (:mod:`teachapp.control.barrier`) are the first.
     """
     return constraints_scale(singularity_keepouts(q_rad, arm, config), qd_rad_s, period_s)
 
