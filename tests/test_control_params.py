@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from pydantic import ValidationError
 
-from teachapp.control.params import ControllerGains, ControllerParams, load_params
+from teachapp.control.params import ControllerGains, ControllerParams, load_params, zone_radii_m
 from teachapp.errors import InvalidInputError, TeachappError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 
@@ -107,3 +110,26 @@ def test_gains_are_plain_inverses_and_take_the_anchor_from_the_mount() -> None:
     assert g.inv_b_v == (1 / 40.0,) * 3 and g.inv_b_w == (0.5,) * 3
     assert g.inv_b_base_x == 1 / 50.0 and g.inv_b_base_theta == 1 / 7.0
     assert (g.anchor_x_m, g.anchor_y_m) == desc.mount.anchor_base_m[:2] == (-0.28, 0.0)
+
+
+@settings(max_examples=100)
+@given(
+    r_i=st.one_of(st.floats(allow_nan=True), st.none(), st.text(max_size=3), st.booleans()),
+    r_o=st.one_of(st.floats(allow_nan=True), st.none(), st.text(max_size=3), st.booleans()),
+)
+def test_zone_radii_of_a_recordings_params(r_i: object, r_o: object) -> None:
+    """zone_radii_m reads (r_i, r_o) from a recording's parameters dict (or a model) when both
+    are finite numbers with 0 < r_i < r_o, and is otherwise the default pair, which is
+    ControllerParams' own; the dict and the model of the same numbers agree."""
+    default = (ControllerParams().r_inner_m, ControllerParams().r_outer_m)
+    assert zone_radii_m(None) == zone_radii_m({}) == default
+    got = zone_radii_m({"r_inner_m": r_i, "r_outer_m": r_o})
+    valid = (
+        all(type(v) is float and math.isfinite(v) for v in (r_i, r_o))
+        and 0.0 < r_i < r_o  # type: ignore[operator]
+    )
+    assert got == ((r_i, r_o) if valid else default)
+    if valid:
+        model = ControllerParams(r_inner_m=r_i, r_outer_m=r_o)  # type: ignore[arg-type]
+        assert zone_radii_m(model) == got
+        assert zone_radii_m(json.loads(model.model_dump_json())) == got

@@ -32,6 +32,15 @@ def test_batched_fk_matches_the_reference_dh(q: list[float]) -> None:
     assert abs(rho2 - (DESC.arm.d4**2 + s**2)) < 1e-12
 
 
+@settings(max_examples=30)
+@given(q=st.lists(st.floats(-3.2, 3.2), min_size=6, max_size=6))
+def test_p56_x_at_zero_q1_is_the_shoulder_metric(q: list[float]) -> None:
+    """At q1 = 0, P56's x in Σ_M is S (the workspace measure reads S from it)."""
+    q_arm = np.array([0.0, *q[1:]])
+    _, p56 = flange_points_arm(DESC, q_arm[None, :])
+    assert abs(p56[0, 0] - shoulder_metric_m(DESC.arm, q_arm)) < 1e-12
+
+
 def test_volumes_nest() -> None:
     """Every policy's free volume is within the reachable one; a larger inner circle or a larger
     S threshold never frees more; with no threshold and no inner circle all is free."""

@@ -31,6 +31,7 @@ from __future__ import annotations
 import json
 import math
 import tomllib
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Literal
@@ -42,6 +43,11 @@ from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.safety.barrier import SHOULDER_GAIN_N_M, SHOULDER_THRESHOLD_M
 
 Vec3 = tuple[float, float, float]
+
+R_INNER_DEFAULT_M = 0.48
+"""Radius r_i of the inner circle, paper Table 1 [m]: the default of ``r_inner_m``."""
+R_OUTER_DEFAULT_M = 0.8
+"""Radius r_o of the outer circle, paper Table 1 [m]: the default of ``r_outer_m``."""
 
 GuardProfileName = Literal["linear", "barrier"]
 """Shape of the guards' virtual springs: ``"linear"`` is the paper's (Eq. 11, 13), ``"barrier"``
@@ -61,8 +67,12 @@ class ControllerParams(BaseModel):
     model_config = ConfigDict(frozen=True, extra="forbid")
 
     # Zones (§3.1).
-    r_inner_m: float = Field(0.48, gt=0.0, description="Radius r_i of the inner circle [m].")
-    r_outer_m: float = Field(0.8, gt=0.0, description="Radius r_o of the outer circle [m].")
+    r_inner_m: float = Field(
+        R_INNER_DEFAULT_M, gt=0.0, description="Radius r_i of the inner circle [m]."
+    )
+    r_outer_m: float = Field(
+        R_OUTER_DEFAULT_M, gt=0.0, description="Radius r_o of the outer circle [m]."
+    )
     # Admittance (Eq. 6).
     damping_linear_n_s_m: Vec3 = Field(
         (40.0, 40.0, 40.0), description="Translational EE damping B_v, diagonal [N·s/m]."
@@ -160,6 +170,27 @@ class ControllerParams(BaseModel):
                 f"(got {self.t_wrist_lo_rad}, {self.t_wrist_hi_rad})"
             )
         return self
+
+
+def zone_radii_m(params: Mapping[str, object] | BaseModel | None) -> tuple[float, float]:
+    """(r_i, r_o) [m] as a recording's (or any) parameters hold them, Table 1's where they don't.
+
+    ``params`` is the parameters dict read back from a recording (``r_inner_m``, ``r_outer_m``
+    keys), a parameters model with those attributes, or None. Both radii come from ``params``
+    when both are finite positive numbers with r_i < r_o; otherwise both are the defaults
+    (a half-valid pair is not mixed with a default).
+    """
+    if isinstance(params, Mapping):
+        r_i, r_o = params.get("r_inner_m"), params.get("r_outer_m")
+    else:
+        r_i, r_o = getattr(params, "r_inner_m", None), getattr(params, "r_outer_m", None)
+    numbers = all(
+        isinstance(v, int | float) and not isinstance(v, bool) and math.isfinite(v)
+        for v in (r_i, r_o)
+    )
+    if numbers and 0.0 < float(r_i) < float(r_o):  # type: ignore[arg-type]
+        return float(r_i), float(r_o)  # type: ignore[arg-type]
+    return R_INNER_DEFAULT_M, R_OUTER_DEFAULT_M
 
 
 def load_params(path: Path) -> ControllerParams:

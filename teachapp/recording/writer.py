@@ -46,6 +46,7 @@ from mcap.writer import Writer as McapWriter
 from pydantic import BaseModel
 
 from teachapp import __version__
+from teachapp.control.params import zone_radii_m
 from teachapp.errors import InvalidInputError, RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording import messages as msg
@@ -148,14 +149,6 @@ _KIND_WAYPOINT = 2
 _KIND_PACKED_TICK = 3
 
 
-def _radius(params: BaseModel | None, names: tuple[str, ...], default_m: float) -> float:
-    for name in names:
-        value = getattr(params, name, None)
-        if isinstance(value, int | float) and math.isfinite(value):
-            return float(value)
-    return default_m
-
-
 def register_topics(writer: McapWriter) -> dict[str, int]:
     """Register the schema and channel of every topic (:data:`TOPICS`); topic → channel id.
 
@@ -231,11 +224,7 @@ class DemoRecorder:
         self._enc_odom = OdometryEncoder()
         self._enc_wrench = WrenchStampedEncoder(FRAME_BASE)
         self._enc_state = ControllerStateEncoder()
-        self._markers = MarkerBuilder(
-            description,
-            _radius(params, ("r_inner_m", "r_i_m", "r_i"), 0.48),
-            _radius(params, ("r_outer_m", "r_o_m", "r_o"), 0.8),
-        )
+        self._markers = MarkerBuilder(description, *zone_radii_m(params))
         # Counters (written by one thread each; read by the other only for reporting).
         self.dropped_ticks = 0
         """Ticks dropped because the queue was full (each drop is reported by an event)."""

@@ -3,7 +3,7 @@
 The paper avoids the shoulder singularity only through the inner circle: the EE is kept at a
 horizontal distance r ≥ r_i = 0.48 m from axis 1, which denies the whole cylinder r < r_i (its
 own conclusion: "we deny a relatively large area of the manipulator's workspace"). The shoulder
-guard of :mod:`teachapp.safety.barrier` acts on the metric S instead, so the inner circle can
+guard of :mod:`teachapp.control.barrier` acts on the metric S instead, so the inner circle can
 shrink. This module measures the EE workspace both leave free.
 
 Method (Monte Carlo over joint space, volumes of revolution about axis 1):
@@ -32,6 +32,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from teachapp.control.params import R_INNER_DEFAULT_M
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 
 Array = NDArray[np.float64]
@@ -81,7 +82,7 @@ class WorkspaceResult:
 def shoulder_workspace(
     desc: RobotDescription,
     *,
-    r_inner_m: float = 0.48,
+    r_inner_m: float = R_INNER_DEFAULT_M,
     s_min_m: float = 0.15,
     r_inner_small_m: tuple[float, ...] = (0.0, 0.25),
     elbow_wall_rad: float = 0.12,
@@ -92,15 +93,15 @@ def shoulder_workspace(
     seed: int = 0,
 ) -> WorkspaceResult:
     """The Monte Carlo measure of the module docstring (deterministic for a given seed)."""
-    arm = desc.arm
     rng = np.random.default_rng(seed)
     q = np.zeros((samples, 6))
     q[:, 1:5] = rng.uniform(-math.pi, math.pi, (samples, 4))
-    p_e, _ = flange_points_arm(desc, q)
+    p_e, p56 = flange_points_arm(desc, q)
     r = np.hypot(p_e[:, 0], p_e[:, 1])
     z = p_e[:, 2]
-    q2, q3, q4 = q[:, 1], q[:, 2], q[:, 3]
-    s = arm.a2 * np.cos(q2) + arm.a3 * np.cos(q2 + q3) + arm.d5 * np.sin(q2 + q3 + q4)
+    q3 = q[:, 2]
+    # S is P56's coordinate x' along axis 1's turned x (docs/kinematics.md); at q1 = 0, x' = x.
+    s = p56[:, 0]
     wrist_dist = np.abs(np.remainder(q[:, 4] + math.pi / 2, math.pi) - math.pi / 2)
     base = (np.abs(np.sin(q3)) >= math.sin(elbow_wall_rad)) & (wrist_dist >= wrist_wall_rad)
     base &= z >= -desc.mount.anchor_base_m[2]

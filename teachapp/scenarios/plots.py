@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
+from teachapp.control.params import ControllerParams, zone_radii_m
 from teachapp.errors import InvalidInputError, RecordingError
 from teachapp.recording.records import EventRecord, TickRecord
 
@@ -96,7 +97,9 @@ class Signals:
         )
 
 
-def _param(params: dict[str, object], name: str, default: float) -> float:
+def _param(params: dict[str, object], name: str) -> float:
+    """A number of the recorded parameters; the :class:`ControllerParams` default without it."""
+    default = float(ControllerParams.model_fields[name].default)
     value = params.get(name, default)
     return float(value) if isinstance(value, int | float) else default
 
@@ -149,11 +152,10 @@ def plot_loaded(
     sig = Signals.from_ticks(ticks)
     t0_ns = ticks[0].t_ns
     title = title or stem
-    r_i = _param(params, "r_inner_m", 0.48)
-    r_o = _param(params, "r_outer_m", 0.8)
-    t3 = _param(params, "t_elbow_rad", 1.2)
-    t5_lo = _param(params, "t_wrist_lo_rad", -2.45)
-    t5_hi = _param(params, "t_wrist_hi_rad", -0.6)
+    r_i, r_o = zone_radii_m(params)
+    t3 = _param(params, "t_elbow_rad")
+    t5_lo = _param(params, "t_wrist_lo_rad")
+    t5_hi = _param(params, "t_wrist_hi_rad")
     written: list[Path] = []
 
     # Fig. 5-7: forces and base motion.

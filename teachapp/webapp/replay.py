@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 import viser
 
+from teachapp.control.params import zone_radii_m
 from teachapp.errors import RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
@@ -76,15 +77,6 @@ class Timeline:
         return [e for e in self.events if e.t_ns <= t_ns][-n:]
 
 
-def _radii(params: dict[str, object]) -> tuple[float, float]:
-    ri, ro = params.get("r_inner_m", 0.48), params.get("r_outer_m", 0.8)
-    return (
-        (float(ri), float(ro))
-        if isinstance(ri, int | float) and isinstance(ro, int | float)
-        else (0.48, 0.8)
-    )
-
-
 def scene_for_recording(server: viser.ViserServer, rec: object) -> tuple[RobotScene, Timeline]:
     """The scene (recorded URDF and radii) and the timeline of a loaded recording."""
     from teachapp.recording.reader import LoadedRecording
@@ -97,7 +89,7 @@ def scene_for_recording(server: viser.ViserServer, rec: object) -> tuple[RobotSc
     except RecordingError:
         desc = RobotDescription()
     urdf = urdf_from_text(rec.urdf) if rec.urdf else view_urdf(desc)
-    r_inner_m, r_outer_m = _radii(rec.params_dict())
+    r_inner_m, r_outer_m = zone_radii_m(rec.params_dict())
     scene = RobotScene(server, desc, urdf, r_inner_m=r_inner_m, r_outer_m=r_outer_m)
     return scene, timeline
 
