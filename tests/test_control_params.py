@@ -125,8 +125,7 @@ def test_zone_radii_of_a_recordings_params(r_i: object, r_o: object) -> None:
     assert zone_radii_m(None) == zone_radii_m({}) == default
     got = zone_radii_m({"r_inner_m": r_i, "r_outer_m": r_o})
     valid = (
-        all(type(v) is float and math.isfinite(v) for v in (r_i, r_o))
-        and 0.0 < r_i < r_o  # type: ignore[operator]
+        all(type(v) is float and math.isfinite(v) for v in (r_i, r_o)) and 0.0 < r_i < r_o  # type: ignore[operator]
     )
     assert got == ((r_i, r_o) if valid else default)
     if valid:

@@ -17,7 +17,6 @@ from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -28,9 +27,10 @@ from mcap.writer import Writer as McapWriter
 from mcap_ros2.decoder import DecoderFactory
 
 from teachapp.control.params import ControllerParams
+from teachapp.geometry.rotation import quat_xyzw_multiply
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording import messages as msg
-from teachapp.recording.frames import FrameTree, quat_mul, robot_urdf_for
+from teachapp.recording.frames import FrameTree, robot_urdf_for
 from teachapp.recording.mcap_append import TickAppender
 from teachapp.recording.msgdefs import full_definition
 from teachapp.recording.records import TickRecord
@@ -46,7 +46,6 @@ from teachapp.recording.topics import (
     TOPIC_WRENCH,
 )
 from teachapp.recording.writer import DemoRecorder
-from teachapp.runtime.loop import quat_xyzw_of_matrix
 
 DESC = RobotDescription.named("chimera-ur10")
 NAMES = list(DESC.arm.joint_names)
@@ -236,7 +235,7 @@ def test_mcap_ros2_decodes_the_fast_messages_to_the_tick(tick: TickRecord) -> No
     assert len(m.transforms) == 7
     for edge, tr, q_rad in zip(FRAMES.arm_edges, m.transforms[1:], tick.q_rad, strict=True):
         r = tr.transform.rotation
-        want = quat_mul(
+        want = quat_xyzw_multiply(
             edge.quat_xyzw,
             (*(a * math.sin(0.5 * q_rad) for a in edge.axis), math.cos(0.5 * q_rad)),
         )
@@ -345,18 +344,3 @@ def test_every_recorded_tick_message_is_the_plain_encoding_of_its_tick(tmp_path:
         have = got[tick.t_ns]
         _assert_tf_close(have[TOPIC_TF], want[0], 1e-15)
         assert tuple(have[t] for t in topics[1:]) == want[1:]
-
-
-def test_tick_quaternion_matches_pinocchio() -> None:
-    """The control loop's float quaternion of a rotation matrix equals pinocchio's
-    ``Quaternion(R)`` within 1e-15, on random rotations and near half turns (every branch)."""
-    rng = np.random.default_rng(7)
-    for k in range(4000):
-        if k % 3 == 0:
-            axis = rng.normal(size=3)
-            axis /= np.linalg.norm(axis)
-            R = pin.exp3(axis * (math.pi - abs(rng.normal(0.0, 0.2))))
-        else:
-            R = pin.exp3(rng.normal(0.0, 2.0, 3))
-        got = np.array(quat_xyzw_of_matrix(R.tolist()))
-        np.testing.assert_allclose(got, pin.Quaternion(R).coeffs(), atol=1e-15, rtol=0)

@@ -32,7 +32,6 @@ from teachapp.webapp.scene import (
     arrow_vectors_world,
     circle_segments,
     waypoint_pose_world,
-    wxyz_of_matrix,
 )
 from teachapp.webapp.serve import check_host, start_teach_server
 from teachapp.webapp.session import serve_params
@@ -241,39 +240,6 @@ def run_serve_until_ready(args: list[str], *, check_url: bool) -> str:
         code = proc.wait(timeout=30)
     assert code == 0, "".join(lines)
     return text
-
-
-def matrix_of_wxyz(q: np.ndarray) -> np.ndarray:
-    """Rotation matrix of a unit quaternion (w, x, y, z), the textbook closed form."""
-    w, x, y, z = q
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
-@settings(max_examples=60, deadline=None)
-@given(
-    st.lists(st.floats(-1.0, 1.0, allow_nan=False), min_size=3, max_size=3),
-    st.floats(0.0, math.pi, allow_nan=False),
-)
-def test_wxyz_of_matrix_is_the_rotation(axis: list[float], angle_rad: float) -> None:
-    """The viser-order quaternion of R (leak-free replacement of pin.Quaternion(R)) is a unit
-    quaternion whose closed-form rotation matrix is R, for any axis and angle up to π (trace
-    ≤ 0 included), and equals pinocchio's up to the sign."""
-    a = np.asarray(axis)
-    if np.linalg.norm(a) < 1e-3:
-        a = np.array([0.0, 0.0, 1.0])
-    R = pin.exp3(angle_rad * a / np.linalg.norm(a))
-    q = wxyz_of_matrix(R)
-    assert np.linalg.norm(q) == pytest.approx(1.0, abs=1e-12)
-    np.testing.assert_allclose(matrix_of_wxyz(q), R, atol=1e-12)
-    x, y, z, w = pin.Quaternion(R).coeffs()
-    ref = np.array([w, x, y, z])
-    assert min(np.linalg.norm(q - ref), np.linalg.norm(q + ref)) < 1e-12
 
 
 def test_serve_guard_profile_barrier_unless_file_sets_it(tmp_path: Path) -> None:

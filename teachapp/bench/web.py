@@ -49,6 +49,7 @@ from typing import Any
 import numpy as np
 
 from teachapp.bench.platform_probe import PlatformProbe, ProbeStats
+from teachapp.geometry.rotation import xyzw_to_wxyz
 from teachapp.webapp.headless import CHROMIUM_FLAGS, find_chromium
 
 TOKEN = "bench-token"
@@ -120,12 +121,6 @@ def _open_page(pw: Any, executable: str, url: str, *, width: int = 1280, height:
     page.locator("xpath=//label[normalize-space()='Token']/following::input[1]").fill(TOKEN)
     take.click()
     return browser, page
-
-
-def _wxyz(tick: Any) -> tuple[float, float, float, float]:
-    """The TCP orientation of a tick as (w, x, y, z): a grab that adds no torque."""
-    x, y, z, w = (float(v) for v in tick.tcp_quat_world_xyzw)
-    return (w, x, y, z)
 
 
 def _wait(cond: Any, timeout_s: float = 10.0) -> bool:
@@ -263,7 +258,12 @@ def run(quick: bool) -> None:
                 return
             tick = ts.session.view.latest
             assert tick is not None
-            operator = _Operator(ts.app, cid, np.array(tick.tcp_position_world_m), _wxyz(tick))
+            operator = _Operator(
+                ts.app,
+                cid,
+                np.array(tick.tcp_position_world_m),
+                xyzw_to_wxyz(tick.tcp_quat_world_xyzw),
+            )
             operator.start()
             time.sleep(2.0)  # warm-up: first scene sent, page rendering
             print(f"measuring for {duration_s:.0f} s (browser connected, recording) …", flush=True)
@@ -411,7 +411,7 @@ def run(quick: bool) -> None:
 def _walk(session: Any, path: Any, stop: threading.Event, rate_hz: float = 50.0) -> None:
     """Move the hand along ``path`` (control time [s] → target or None) at ``rate_hz`` [Hz],
     as a browser drag would, until ``stop`` is set or the path ends."""
-    from teachapp.runtime.loop import quat_xyzw_of_matrix
+    from teachapp.geometry.rotation import quat_xyzw_from_matrix
 
     while not stop.wait(1.0 / rate_hz):
         tick = session.view.latest
@@ -419,7 +419,7 @@ def _walk(session: Any, path: Any, stop: threading.Event, rate_hz: float = 50.0)
         if target is None:
             break
         p_world_m, R_world = target
-        quat = None if R_world is None else np.array(quat_xyzw_of_matrix(R_world.tolist()))
+        quat = None if R_world is None else np.array(quat_xyzw_from_matrix(R_world.tolist()))
         session.hand.set_target(p_world_m, quat)
     session.hand.release()
 

@@ -29,14 +29,15 @@ import numpy as np
 import pinocchio as pin
 from pydantic import BaseModel
 
+from teachapp.control.params import R_INNER_DEFAULT_M, R_OUTER_DEFAULT_M, zone_radii_m
 from teachapp.errors import InvalidInputError, RobotError
+from teachapp.geometry.rotation import quat_xyzw_from_matrix
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription, T_base_arm
 from teachapp.kinematics.singularity import det_j_closed_form
 from teachapp.program.trajectory import ProgramLimits, ProgramPlan, plan_program, wrap_angle
 from teachapp.recording.export import effective_waypoints
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend, RobotCommand
-from teachapp.runtime.loop import quat_xyzw_of_matrix
 
 K_Q_PER_S = 10.0  # [1/s] joint position feedback gain
 K_X_PER_S = 5.0  # [1/s] base along-track gain
@@ -172,7 +173,7 @@ class _Tracker:
             tcp_position_world_m=np.array(
                 [x + c * pe[0] - s * pe[1], y + s * pe[0] + c * pe[1], pe[2]]
             ),
-            tcp_quat_world_xyzw=np.array(quat_xyzw_of_matrix(R_world.tolist())),
+            tcp_quat_world_xyzw=np.array(quat_xyzw_from_matrix(R_world.tolist())),
             mode=mode,
             r_m=r,
             beta_rad=math.atan2(float(u[1]), float(u[0])),
@@ -191,8 +192,8 @@ def run_program(
     *,
     limits: ProgramLimits | None = None,
     sink: object | None = None,
-    r_inner_m: float = 0.48,
-    r_outer_m: float = 0.8,
+    r_inner_m: float = R_INNER_DEFAULT_M,
+    r_outer_m: float = R_OUTER_DEFAULT_M,
     progress: Callable[[str], None] | None = None,
 ) -> ExecutionReport:
     """Drive ``backend`` (connected, at the start pose) through ``waypoints``; log to ``sink``.
@@ -348,8 +349,7 @@ def execute_recording(
     sim = SimulatedChimera(desc, q0_rad=np.array(q0, float), base_pose0_world=np.array(b0, float))
     sim.connect()
     params = rec.params_dict()
-    r_i = float(params.get("r_inner_m", 0.48))  # type: ignore[arg-type]
-    r_o = float(params.get("r_outer_m", 0.8))  # type: ignore[arg-type]
+    r_i, r_o = zone_radii_m(params)
     if out is None:
         stem = recording.name.removesuffix(".part").removesuffix(".mcap")
         out = safe_recording_path(recording.parent, f"{stem}-replay")

@@ -18,8 +18,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from teachapp.errors import RecordingError
+from teachapp.geometry.rotation import (
+    quat_xyzw_about_axis,
+    quat_xyzw_about_z,
+    quat_xyzw_from_rpy,
+    quat_xyzw_multiply,
+)
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.recording.messages import ArmEdge, Transform, yaw_quat_xyzw
+from teachapp.recording.messages import ArmEdge, Transform
 from teachapp.recording.topics import FRAME_BASE, FRAME_WORLD
 
 Quat = tuple[float, float, float, float]
@@ -27,31 +33,6 @@ Vec3 = tuple[float, float, float]
 
 URDF_SOURCE_VISUAL = "teachapp.kinematics.visual.robot_urdf"
 URDF_SOURCE_FALLBACK = "teachapp.recording.frames.kinematic_urdf (no meshes)"
-
-
-def quat_from_rpy(roll: float, pitch: float, yaw: float) -> Quat:
-    """Quaternion (x, y, z, w) of Rz(yaw) · Ry(pitch) · Rx(roll)."""
-    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
-    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
-    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
-    return (
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-        cr * cp * cy + sr * sp * sy,
-    )
-
-
-def quat_mul(a: Quat, b: Quat) -> Quat:
-    """Hamilton product a ⊗ b of quaternions (x, y, z, w)."""
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
 
 
 @dataclass(frozen=True)
@@ -98,7 +79,7 @@ def parse_urdf_joints(urdf: str) -> list[UrdfJoint]:
                 parent=parent.get("link", ""),
                 child=child.get("link", ""),
                 xyz_m=xyz,
-                quat_xyzw=quat_from_rpy(*rpy),
+                quat_xyzw=quat_xyzw_from_rpy(*rpy),
                 axis=axis,
             )
         )
@@ -140,12 +121,13 @@ class FrameTree:
     ) -> list[Transform]:
         """world → base, then parent → child of each arm joint at q [rad]."""
         x, y, theta = (float(v) for v in base_pose_world)
-        out = [Transform(FRAME_WORLD, FRAME_BASE, (x, y, 0.0), yaw_quat_xyzw(theta))]
+        out = [Transform(FRAME_WORLD, FRAME_BASE, (x, y, 0.0), quat_xyzw_about_z(theta))]
         for joint, axis, q in zip(self.arm_joints, self._axes, q_rad, strict=True):
-            s = math.sin(0.5 * float(q))
-            rot = (axis[0] * s, axis[1] * s, axis[2] * s, math.cos(0.5 * float(q)))
+            rot = quat_xyzw_about_axis(axis, float(q))
             out.append(
-                Transform(joint.parent, joint.child, joint.xyz_m, quat_mul(joint.quat_xyzw, rot))
+                Transform(
+                    joint.parent, joint.child, joint.xyz_m, quat_xyzw_multiply(joint.quat_xyzw, rot)
+                )
             )
         return out
 

@@ -16,6 +16,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pinocchio as pin
 
 from teachapp.kinematics.mobile_manipulator import RobotDescription, T_world_base
 from teachapp.recording.messages import Marker
@@ -37,16 +38,6 @@ _MODE_RGBA = {
     "push": (0.2, 0.5, 0.95, 0.9),
 }
 _GREY = (0.6, 0.6, 0.6, 0.6)
-
-
-def _rotvec_matrix(rotvec: np.ndarray) -> np.ndarray:
-    """Rodrigues: the rotation matrix of a rotation vector (axis · angle [rad])."""
-    angle = float(np.linalg.norm(rotvec))
-    if angle < 1e-12:
-        return np.eye(3)
-    k = rotvec / angle
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + math.sin(angle) * kx + (1.0 - math.cos(angle)) * (kx @ kx)
 
 
 class MarkerBuilder:
@@ -83,7 +74,7 @@ class MarkerBuilder:
         """Draw a waypoint: its TCP frame in the world frame and its label."""
         T_world_arm = T_world_base(wp.base_pose_world) @ self.T_base_arm
         p_world = T_world_arm[:3, :3] @ np.asarray(wp.tcp_position_arm_m) + T_world_arm[:3, 3]
-        R_world_tcp = T_world_arm[:3, :3] @ _rotvec_matrix(np.asarray(wp.tcp_rotvec_arm_rad))
+        R_world_tcp = T_world_arm[:3, :3] @ pin.exp3(np.asarray(wp.tcp_rotvec_arm_rad, dtype=float))
         points: list[tuple[float, float, float]] = []
         colors: list[tuple[float, float, float, float]] = []
         for axis, rgba in zip(range(3), ((1, 0, 0, 1), (0, 1, 0, 1), (0, 0, 1, 1)), strict=True):

@@ -8,7 +8,6 @@ control clock [ns]; the base heading goes into quaternions as a rotation about z
 
 from __future__ import annotations
 
-import math
 import struct
 from collections.abc import Sequence
 from dataclasses import dataclass, field
@@ -16,6 +15,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from teachapp.errors import RecordingError
+from teachapp.geometry.rotation import quat_xyzw_about_z, yaw_of_quat_xyzw
 from teachapp.recording.cdr import (
     BOOL3_STRUCT,
     F64X4_STRUCT,
@@ -79,17 +79,6 @@ class Marker:
     text: str = ""
     lifetime_ns: int = 0
     action: int = 0
-
-
-def yaw_quat_xyzw(theta_rad: float) -> tuple[float, float, float, float]:
-    """Quaternion (x, y, z, w) of a rotation by θ [rad] about z."""
-    return (0.0, 0.0, math.sin(0.5 * theta_rad), math.cos(0.5 * theta_rad))
-
-
-def quat_yaw_rad(quat_xyzw: Sequence[float]) -> float:
-    """Heading θ ∈ (−π, π] [rad] of a quaternion (x, y, z, w) of a rotation about z."""
-    x, y, z, w = quat_xyzw
-    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 # --- std_msgs/msg/String ------------------------------------------------------------------
@@ -157,7 +146,7 @@ def encode_odometry(t_ns: int, tick: TickRecord) -> bytes:
     w = CdrWriter()
     w.header(t_ns, FRAME_WORLD)
     w.string(FRAME_BASE)
-    w.float64s((x, y, 0.0, *yaw_quat_xyzw(theta)))
+    w.float64s((x, y, 0.0, *quat_xyzw_about_z(theta)))
     w.float64s(_ZERO36)
     w.float64s((v, 0.0, 0.0, 0.0, 0.0, omega))
     w.float64s(_ZERO36)
@@ -388,7 +377,7 @@ def decode_odometry(data: bytes) -> tuple[int, np.ndarray, np.ndarray]:
     pos = _a8(pos)
     x, y, _, qx, qy, qz, qw = F64X7_STRUCT.unpack_from(data, pos)
     v, _, _, _, _, omega = F64X6_STRUCT.unpack_from(data, pos + 56 + 288)
-    theta = quat_yaw_rad((qx, qy, qz, qw))
+    theta = yaw_of_quat_xyzw((qx, qy, qz, qw))
     return t_ns, np.array([x, y, theta]), np.array([v, omega])
 
 

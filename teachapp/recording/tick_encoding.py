@@ -29,6 +29,7 @@ from typing import Any
 import numpy as np
 
 from teachapp.errors import RecordingError
+from teachapp.geometry.rotation import quat_xyzw_about_z, quat_xyzw_multiply
 from teachapp.recording.cdr import (
     BOOL3_STRUCT,
     F64X4_STRUCT,
@@ -40,14 +41,13 @@ from teachapp.recording.cdr import (
     CdrLayout,
     CdrWriter,
 )
-from teachapp.recording.frames import quat_mul
 from teachapp.recording.mcap_append import (
     MCAP_OPCODE_MESSAGE,
     MESSAGE_RECORD_FIXED,
     MESSAGE_RECORD_HEAD,
     TickRecordsLayout,
 )
-from teachapp.recording.messages import ArmEdge, Transform, encode_controller_state, yaw_quat_xyzw
+from teachapp.recording.messages import ArmEdge, Transform, encode_controller_state
 from teachapp.recording.records import TickRecord
 from teachapp.recording.topics import FRAME_BASE, FRAME_WORLD
 
@@ -136,7 +136,7 @@ class OdometryEncoder:
         v, omega = tick.base_twist_base.tolist()
         buf = bytearray(self._template)
         _pack_time(buf, self._t, t_ns)
-        F64X7_STRUCT.pack_into(buf, self._pose, x, y, 0.0, *yaw_quat_xyzw(theta))
+        F64X7_STRUCT.pack_into(buf, self._pose, x, y, 0.0, *quat_xyzw_about_z(theta))
         F64X6_STRUCT.pack_into(buf, self._twist, v, 0.0, 0.0, 0.0, 0.0, omega)
         return bytes(buf)
 
@@ -352,7 +352,7 @@ class TickEncoder:
             lay.writer.float64s(edge.translation_m)
             lay.slot("d", 4)
             ax, ay, az, aw = edge.quat_xyzw
-            u = quat_mul(edge.quat_xyzw, (*edge.axis, 0.0))
+            u = quat_xyzw_multiply(edge.quat_xyzw, (*edge.axis, 0.0))
             coefs.append((*u, ax, ay, az, aw))
         self._tf, self._tf_c = lay.compile()
         self._tf_coefs = tuple(coefs)

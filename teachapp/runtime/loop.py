@@ -44,6 +44,12 @@ from numpy.typing import NDArray
 
 from teachapp.control.params import ControllerParams
 from teachapp.control.step import Controller, StepDiagnostics, controller_step
+from teachapp.geometry.rotation import (
+    matrix_about_z,
+    quat_xyzw_about_z,
+    quat_xyzw_from_matrix,
+    quat_xyzw_multiply,
+)
 from teachapp.kinematics.mobile_manipulator import ArmState, RobotDescription
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, TickSink, WaypointRecord
 from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
@@ -89,7 +95,7 @@ class ControlLoop:
         self._prev_guards = {"elbow": False, "wrist": False, "shoulder": False}
         self._prev_stop = False
         self._prev_singular = False
-        self._R_base_arm = _rot_z(desc.mount.mount_yaw_rad)
+        self._R_base_arm = matrix_about_z(desc.mount.mount_yaw_rad)
         self._o_m_base = np.array(desc.mount.anchor_base_m, dtype=float)
 
     # --- set-up -------------------------------------------------------------------------------
@@ -203,10 +209,8 @@ class ControlLoop:
         ex, ey, ez = kin.p_ee_base_m.tolist()
         p_world = np.array([x + c * ex - s * ey, y + s * ex + c * ey, ez])
         # q_world = q_z(θ) ⊗ q_base_ee, quaternion (x, y, z, w).
-        xb, yb, zb, wb = quat_xyzw_of_matrix(kin.R_base_ee.tolist())
-        cz, sz = math.cos(0.5 * th), math.sin(0.5 * th)
         quat_xyzw = np.array(
-            [cz * xb - sz * yb, cz * yb + sz * xb, cz * zb + sz * wb, cz * wb - sz * zb]
+            quat_xyzw_multiply(quat_xyzw_about_z(th), quat_xyzw_from_matrix(kin.R_base_ee.tolist()))
         )
         return TickRecord(
             t_ns=state.t_ns,
@@ -327,37 +331,3 @@ class ControlLoop:
             sink.log_event(event)
 
     _emit_record = emit_event
-
-
-def quat_xyzw_of_matrix(R: list[list[float]]) -> tuple[float, float, float, float]:
-    """Unit quaternion (x, y, z, w) of a rotation matrix (rows as lists of floats).
-
-    Eigen's (and so ``pin.Quaternion(R)``'s) algorithm, on plain floats: from the trace when it
-    is positive, else from the largest diagonal entry (Shepperd). ``pin.Quaternion(R)`` itself
-    costs more and, with pin 4.1, leaks 80 B per call (``docs/safety.md``).
-    """
-    trace = R[0][0] + R[1][1] + R[2][2]
-    if trace > 0.0:
-        t = math.sqrt(trace + 1.0)
-        w = 0.5 * t
-        t = 0.5 / t
-        return ((R[2][1] - R[1][2]) * t, (R[0][2] - R[2][0]) * t, (R[1][0] - R[0][1]) * t, w)
-    i = 0
-    if R[1][1] > R[0][0]:
-        i = 1
-    if R[2][2] > R[i][i]:
-        i = 2
-    j = (i + 1) % 3
-    k = (j + 1) % 3
-    t = math.sqrt(R[i][i] - R[j][j] - R[k][k] + 1.0)
-    q = [0.0, 0.0, 0.0]
-    q[i] = 0.5 * t
-    t = 0.5 / t
-    q[j] = (R[j][i] + R[i][j]) * t
-    q[k] = (R[k][i] + R[i][k]) * t
-    return (q[0], q[1], q[2], (R[k][j] - R[j][k]) * t)
-
-
-def _rot_z(angle_rad: float) -> Array:
-    c, s = math.cos(angle_rad), math.sin(angle_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])

@@ -28,6 +28,7 @@ import viser
 
 from teachapp.control.params import ControllerParams
 from teachapp.errors import TeachappError
+from teachapp.geometry.rotation import xyzw_to_wxyz
 from teachapp.recording.records import EventRecord
 from teachapp.webapp.access import ControlGate, TokenLike
 from teachapp.webapp.commands import KeyCommands
@@ -41,7 +42,7 @@ from teachapp.webapp.gui import (
 from teachapp.webapp.liveness import PING_PERIOD_S, PONG_DEADLINE_S, LivenessWatchdog
 from teachapp.webapp.recordings_panel import RecordingsPanel
 from teachapp.webapp.robot_model import view_urdf
-from teachapp.webapp.scene import RobotScene, xyzw_to_wxyz
+from teachapp.webapp.scene import RobotScene
 from teachapp.webapp.session import TeachSession, serve_default_params
 
 VIEW_RATE_HZ = 40.0  # [Hz] 3D updates (viser sends at most ~60 batches/s)

@@ -27,9 +27,16 @@ import pinocchio as pin
 import viser
 from numpy.typing import NDArray
 
+from teachapp.geometry.rotation import (
+    matrix_about_z,
+    quat_wxyz_about_z,
+    quat_wxyz_from_matrix,
+    quat_wxyz_multiply,
+    quat_xyzw_about_axis,
+    xyzw_to_wxyz,
+)
 from teachapp.kinematics.mobile_manipulator import RobotDescription, T_base_arm, T_world_base
 from teachapp.recording.records import TickRecord, WaypointRecord
-from teachapp.runtime.loop import quat_xyzw_of_matrix
 
 Array = NDArray[np.float64]
 RGB = tuple[int, int, int]
@@ -72,26 +79,6 @@ TRAIL_POINTS = 400
 TRAIL_MIN_STEP_M = 0.01  # [m]: a new trail point every centimetre of travel
 
 
-def yaw_wxyz(theta_rad: float) -> Array:
-    """Quaternion (w, x, y, z) of a rotation by θ about z."""
-    return np.array([math.cos(theta_rad / 2), 0.0, 0.0, math.sin(theta_rad / 2)])
-
-
-def xyzw_to_wxyz(q_xyzw: Array) -> Array:
-    """pinocchio/ROS order (x, y, z, w) → viser order (w, x, y, z)."""
-    return np.array([q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2]], dtype=float)
-
-
-def wxyz_of_matrix(R: Array) -> Array:
-    """Unit quaternion in viser order (w, x, y, z) of a rotation matrix.
-
-    :func:`teachapp.runtime.loop.quat_xyzw_of_matrix` (x, y, z, w; Eigen's algorithm on floats)
-    reordered; not ``pin.Quaternion(R)``, which leaks 80 B per call with pin 4.1.
-    """
-    x, y, z, w = quat_xyzw_of_matrix(np.asarray(R, dtype=float).tolist())
-    return np.array([w, x, y, z])
-
-
 def circle_segments(radius_m: float, n: int = 96) -> Array:
     """A closed circle of radius ``radius_m`` in the xy plane as (n, 2, 3) line segments."""
     a = np.linspace(0.0, 2 * math.pi, n + 1)
@@ -102,11 +89,6 @@ def circle_segments(radius_m: float, n: int = 96) -> Array:
 def _segment_colours(colour: RGB, n: int) -> NDArray[np.uint8]:
     """Per-vertex colours (n, 2, 3) of n line segments of one colour."""
     return np.tile(np.array(colour, dtype=np.uint8), (n, 2, 1))
-
-
-def rot_z(theta_rad: float) -> Array:
-    c, s = math.cos(theta_rad), math.sin(theta_rad)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 def waypoint_pose_world(desc: RobotDescription, wp: WaypointRecord) -> tuple[Array, Array]:
@@ -120,7 +102,7 @@ def waypoint_pose_world(desc: RobotDescription, wp: WaypointRecord) -> tuple[Arr
     p_w = T_wb[:3, :3] @ (T_bm.rotation @ np.asarray(wp.tcp_position_arm_m) + T_bm.translation)
     p_w = p_w + T_wb[:3, 3]
     R_w_tcp = R_wm @ pin.exp3(np.asarray(wp.tcp_rotvec_arm_rad, dtype=float))
-    return p_w, wxyz_of_matrix(R_w_tcp)
+    return p_w, np.array(quat_wxyz_from_matrix(R_w_tcp))
 
 
 def arrow_vectors_world(tick: TickRecord) -> dict[str, tuple[Array, Array]]:
@@ -130,7 +112,7 @@ def arrow_vectors_world(tick: TickRecord) -> dict[str, tuple[Array, Array]]:
     the base force F_mir acts along x_B and the base torque τ_mir about z, both at the base centre.
     """
     x, y, theta = (float(v) for v in tick.base_pose_world)
-    R = rot_z(theta)
+    R = matrix_about_z(theta)
     tcp = np.asarray(tick.tcp_position_world_m, dtype=float)
     base = np.array([x, y, BASE_HEIGHT_M + 0.05])
     fs, ts = FORCE_SCALE_M_PER_N, TORQUE_SCALE_M_PER_NM
@@ -145,20 +127,6 @@ def arrow_vectors_world(tick: TickRecord) -> dict[str, tuple[Array, Array]]:
         "base_torque": (base, base + np.array([0.0, 0.0, ts * tick.tau_mir_nm])),
     }
     return out
-
-
-def _quat_mul(a: Array, b: Array) -> Array:
-    """Hamilton product of quaternions (w, x, y, z)."""
-    aw, ax, ay, az = a
-    bw, bx, by, bz = b
-    return np.array(
-        [
-            aw * bw - ax * bx - ay * by - az * bz,
-            aw * bx + ax * bw + ay * bz - az * by,
-            aw * by - ax * bz + ay * bw + az * bx,
-            aw * bz + ax * by - ay * bx + az * bw,
-        ]
-    )
 
 
 class UrdfPoser:
@@ -182,7 +150,7 @@ class UrdfPoser:
         index = {name: i for i, name in enumerate(joint_names)}
         for joint, frame in zip(joints, frames, strict=True):
             origin = np.eye(4) if joint.origin is None else np.asarray(joint.origin, dtype=float)
-            q_o = wxyz_of_matrix(origin[:3, :3])
+            q_o = np.array(quat_wxyz_from_matrix(origin[:3, :3]))
             frame.position = origin[:3, 3]
             frame.wxyz = q_o
             if joint.type in ("revolute", "continuous"):
@@ -204,10 +172,8 @@ class UrdfPoser:
             return
         self._last_q = q.copy()
         for i, frame, q_o, axis in self._moving:
-            half = 0.5 * float(q[i])
-            s = math.sin(half)
-            rot = np.array([math.cos(half), axis[0] * s, axis[1] * s, axis[2] * s])
-            frame.wxyz = _quat_mul(q_o, rot)
+            rot = xyzw_to_wxyz(quat_xyzw_about_axis(axis, float(q[i])))
+            frame.wxyz = np.array(quat_wxyz_multiply(q_o, rot))
 
 
 class RobotScene:
@@ -288,7 +254,7 @@ class RobotScene:
         if (x, y, theta) != self._base_pose:
             self._base_pose = (x, y, theta)
             self.base.position = (x, y, 0.0)
-            self.base.wxyz = yaw_wxyz(theta)
+            self.base.wxyz = np.array(quat_wxyz_about_z(theta))
         self.poser.update(tick.q_rad)
         # Zone circles at the TCP height (in Σ_B), coloured by mode.
         z_tcp_base = float(tick.tcp_position_world_m[2])
