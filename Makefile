@@ -7,7 +7,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: run test lint typecheck pytest bench browser-deps clean
+.PHONY: run test lint typecheck layers pytest bench browser-deps clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -38,10 +38,14 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy teachapp
 
+# The layer contract of pyproject.toml ([tool.importlinter]): a module imports only from below.
+layers: $(STAMP)
+	$(BIN)/lint-imports
+
 pytest: $(STAMP) browser-deps
 	$(BIN)/python -m pytest -q
 
-test: lint typecheck pytest
+test: lint typecheck layers pytest
 
 bench: $(STAMP)
 	$(BIN)/teachapp bench all

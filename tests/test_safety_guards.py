@@ -13,10 +13,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from teachapp.control.params import ControllerParams
-from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
-from teachapp.safety import holding
-from teachapp.safety.barrier import (
+from teachapp.bench import holding
+from teachapp.control.barrier import (
     BARRIER_CAP_FACTOR,
     BARRIER_MIN_FRACTION,
     barrier_equilibrium_distance,
@@ -25,6 +23,8 @@ from teachapp.safety.barrier import (
     linear_equilibrium_distance,
     shoulder_guard_force,
 )
+from teachapp.control.params import ControllerParams
+from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
 from teachapp.safety.config import SafetyConfig
 
 DEAD_BAND_N = SafetyConfig().dead_band_force_n
@@ -72,7 +72,7 @@ def test_linear_defeat_force_is_k3_t3() -> None:
     assert linear_equilibrium_distance(f, T3, K3) == 0.0
 
 
-# --- closed loop (teachapp.safety.holding: sim + loop + supervisor at 500 Hz) ---------------
+# --- closed loop (teachapp.bench.holding: sim + loop + supervisor at 500 Hz) ---------------
 @pytest.mark.parametrize("force_n", [20.0, 30.0, 37.0])
 def test_linear_elbow_settles_at_the_closed_form(force_n: float) -> None:
     """Linear guard, pull F below k3 t3: the elbow settles at |q3| = t3 − (F − dead band)/k3

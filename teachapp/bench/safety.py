@@ -7,12 +7,12 @@ Example::
 
 Prints, never asserts:
 
-1. the soak (:mod:`teachapp.safety.soak`): NaN, protective stops, memory, lost messages;
+1. the soak (:mod:`teachapp.bench.soak`): NaN, protective stops, memory, lost messages;
 2. the cost of one ``check_input`` + ``limit_command`` pair per tick (median, p99 over states of
    a real simulated run) against the controller step on the same states (kinematics +
    ``controller_step``), measured in the same run, and the share of the 2 ms period it uses;
 3. whether the guards hold: elbow pulls and wrist twists, linear vs barrier, closed form vs
-   simulation (:mod:`teachapp.safety.holding`);
+   simulation (:mod:`teachapp.bench.holding`);
 4. the EE workspace the paper's inner circle leaves vs the shoulder guard on S
    (:mod:`teachapp.safety.workspace`).
 """
@@ -36,13 +36,13 @@ def _percentiles_us(samples_ns: list[int]) -> tuple[float, float]:
 
 
 def _supervisor_cost(n_ticks: int) -> None:
+    from teachapp.bench.soak import RandomHand
     from teachapp.control.params import ControllerParams
     from teachapp.control.step import Controller
     from teachapp.kinematics.mobile_manipulator import RobotDescription
     from teachapp.robot.sim import SimulatedChimera
     from teachapp.runtime.loop import ControlLoop
     from teachapp.safety.config import SafetyConfig
-    from teachapp.safety.soak import RandomHand
     from teachapp.safety.supervisor import SafetySupervisor
 
     desc = RobotDescription.named()
@@ -90,13 +90,13 @@ def _supervisor_cost(n_ticks: int) -> None:
 
 
 def _guards(quick: bool) -> None:
-    from teachapp.control.params import ControllerParams, GuardProfileName
-    from teachapp.safety import holding
-    from teachapp.safety.barrier import (
+    from teachapp.bench import holding
+    from teachapp.control.barrier import (
         BARRIER_MIN_FRACTION,
         barrier_equilibrium_distance,
         linear_equilibrium_distance,
     )
+    from teachapp.control.params import ControllerParams, GuardProfileName
     from teachapp.safety.config import SafetyConfig
 
     p = ControllerParams()
@@ -157,15 +157,15 @@ def _guards(quick: bool) -> None:
 
 
 def _shoulder(seconds: float) -> None:
-    from teachapp.control.guards import linear_profile
-    from teachapp.safety import holding
-    from teachapp.safety.barrier import (
+    from teachapp.bench import holding
+    from teachapp.control.barrier import (
         SHOULDER_GAIN_N_M,
         SHOULDER_THRESHOLD_M,
         barrier_equilibrium_distance,
         barrier_profile,
         linear_equilibrium_distance,
     )
+    from teachapp.control.guards import linear_profile
 
     t_s, k_s = SHOULDER_THRESHOLD_M, SHOULDER_GAIN_N_M
     print(
@@ -213,7 +213,7 @@ def _workspace(quick: bool) -> None:
 
 
 def _soak(quick: bool) -> None:
-    from teachapp.safety.soak import run_soak
+    from teachapp.bench.soak import run_soak
 
     sim_s = 60.0 if quick else 1800.0
     res = run_soak(sim_s)

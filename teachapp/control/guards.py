@@ -44,7 +44,7 @@ from collections.abc import Callable
 
 from numpy.typing import NDArray
 
-from teachapp.safety.barrier import barrier_profile
+from teachapp.control.barrier import barrier_profile
 
 GuardProfile = Callable[[float, float, float], float]
 

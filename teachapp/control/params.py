@@ -38,9 +38,9 @@ from typing import Literal
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from teachapp.control.barrier import SHOULDER_GAIN_N_M, SHOULDER_THRESHOLD_M
 from teachapp.errors import InvalidInputError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.safety.barrier import SHOULDER_GAIN_N_M, SHOULDER_THRESHOLD_M
 
 Vec3 = tuple[float, float, float]
 
@@ -51,7 +51,7 @@ R_OUTER_DEFAULT_M = 0.8
 
 GuardProfileName = Literal["linear", "barrier"]
 """Shape of the guards' virtual springs: ``"linear"`` is the paper's (Eq. 11, 13), ``"barrier"``
-stiffens without bound near the singularity (:func:`teachapp.safety.barrier.barrier_profile`)."""
+stiffens without bound near the singularity (:func:`teachapp.control.barrier.barrier_profile`)."""
 
 JointRateSolver = Literal["inverse", "dls"]
 """q̇ from the EE twist: ``"inverse"`` (the paper, q̇ = J⁻¹ ẋ) or damped least squares."""
@@ -104,7 +104,7 @@ class ControllerParams(BaseModel):
     t_wrist_hi_rad: float = Field(
         -0.6, description="Upper edge t5,hi of the free band of q5 ∈ (−π, 0) [rad]."
     )
-    # Shoulder guard (teachapp extension, not in the paper; teachapp.safety.barrier).
+    # Shoulder guard (teachapp extension, not in the paper; teachapp.control.barrier).
     shoulder_guard: bool = Field(
         False,
         description="Shoulder singularity guard on S (not in the paper; off by default).",

@@ -29,7 +29,7 @@ Data flow of one step (every vector in Σ_B, wrenches linear first, torque about
 The departures from the printed paper are documented in the module of each part
 (:mod:`~teachapp.control.projection`, :mod:`~teachapp.control.guards`). The shoulder guard is
 not in the paper: f̃_S = profile(t_S − |S|, t_S, k_S) · e_ρ, e_ρ = (P56 − O_M)_xy / |·|, when
-|S| < t_S (:func:`teachapp.safety.barrier.shoulder_guard_force`); with
+|S| < t_S (:func:`teachapp.control.barrier.shoulder_guard_force`); with
 ``shoulder_guard = False`` (the default) the step is the paper's.
 """
 
@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from teachapp.control.admittance import compensation_velocity, joint_rates
+from teachapp.control.barrier import shoulder_guard_force
 from teachapp.control.guards import (
     GUARD_PROFILES,
     elbow_guard_force,
@@ -55,7 +56,6 @@ from teachapp.control.zones import Mode, zone_of
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, ArmState, RobotDescription
 from teachapp.kinematics.singularity import det_j_of_factors
 from teachapp.robot.backend import RobotCommand
-from teachapp.safety.barrier import shoulder_guard_force
 
 Array = NDArray[np.float64]
 

@@ -46,7 +46,7 @@ DEFAULT_RATE_HZ = 500.0  # [Hz]
 
 SERVE_GUARD_PROFILE: GuardProfileName = "barrier"
 """Guard profile of ``teachapp serve`` unless ``--params`` sets one: the barrier stiffens without
-bound near a singularity (:mod:`teachapp.safety.barrier`). ``teachapp simulate`` keeps the
+bound near a singularity (:mod:`teachapp.control.barrier`). ``teachapp simulate`` keeps the
 paper's ``"linear"`` (the reproduced figures)."""
 SERVE_SHOULDER_GUARD = True
 """``teachapp serve`` also guards the shoulder singularity (metric S) unless ``--params`` says

@@ -4,7 +4,7 @@ Each run is the real stack at 500 Hz: ``SimulatedChimera`` ← operator wrench, 
 with the ``SafetySupervisor``, the controller with the chosen guard profile. The zones are
 opened wide (r_i = 0.05 m, r_o = 5 m: UR-Mode everywhere, the base never moves), so an elbow
 pull along e_OE keeps its line relative to the arm base and the equilibria have closed forms
-(:mod:`teachapp.safety.barrier`):
+(:mod:`teachapp.control.barrier`):
 
 - elbow, pull F along e_OE (from the arm base through the EE): the guard force is along −e_OE,
   so it balances F − dead band directly: |q3|* = t3 − F'/k3 (linear), d_min + k W²/(k W + F')
@@ -29,15 +29,16 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from teachapp.control.params import ControllerParams, GuardProfileName
-from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
-from teachapp.robot.sim import SimulatedChimera, start_pose_behind
-from teachapp.runtime.loop import ControlLoop
-from teachapp.safety.barrier import (
+from teachapp.control.barrier import (
     SHOULDER_GAIN_N_M,
     SHOULDER_THRESHOLD_M,
     shoulder_guard_force,
 )
+from teachapp.control.params import ControllerParams, GuardProfileName
+from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
+from teachapp.kinematics.singularity import singular_angle_offset_rad
+from teachapp.robot.sim import SimulatedChimera, start_pose_behind
+from teachapp.runtime.loop import ControlLoop
 from teachapp.safety.config import SafetyConfig
 from teachapp.safety.limits import CommandLimiter
 from teachapp.safety.supervisor import SafetySupervisor
@@ -79,7 +80,7 @@ class Joint5Twist:
 @dataclass
 class HoldResult:
     distance: Array
-    """Distance of the joint from its singularity per tick: |q3| or |q5 − nearest kπ| [rad]."""
+    """Distance of the joint (q3 or q5) from its nearest singularity kπ per tick [rad]."""
     protective_stop: bool
     stop_reason: str
     base_moved_m: float
@@ -108,7 +109,7 @@ def _run(desc, sim, loop, seconds: float, joint: int) -> HoldResult:
     for _ in range(round(seconds / sim.period_s)):
         tick = loop.tick()
         q = float(tick.q_rad[joint])
-        dist.append(abs(q) if joint == 2 else abs(math.remainder(q, math.pi)))
+        dist.append(abs(singular_angle_offset_rad(q)))
         if tick.protective_stop:
             stopped = True
             break
