@@ -31,7 +31,7 @@ from pydantic import BaseModel
 
 from teachapp.control.params import R_INNER_DEFAULT_M, R_OUTER_DEFAULT_M, zone_radii_m
 from teachapp.errors import InvalidInputError, RobotError
-from teachapp.geometry.rotation import quat_xyzw_from_matrix
+from teachapp.geometry.rotation import matrix_about_z, quat_xyzw_from_matrix
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription, T_base_arm
 from teachapp.kinematics.singularity import det_j_closed_form
 from teachapp.program.trajectory import ProgramLimits, ProgramPlan, plan_program, wrap_angle
@@ -159,7 +159,7 @@ class _Tracker:
         x, y, th = (float(v) for v in base)
         c, s = math.cos(th), math.sin(th)
         pe = state.p_ee_base_m
-        R_world = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ state.R_base_ee
+        R_world = matrix_about_z(th) @ state.R_base_ee
         u = state.p_ee_arm_m
         r = math.hypot(float(u[0]), float(u[1]))
         mode = "pull" if r > self.r_outer_m else "push" if r < self.r_inner_m else "ur"
