@@ -15,6 +15,10 @@ For every UR-family arm (α = (π/2, 0, 0, π/2, −π/2, 0), a1 = a4 = a5 = a6 
 Which singularity is *nearest* compares the three on one dimensionless scale:
 |sin q3|, |sin q5| and |S| / (|a2| + |a3| + d5) (the largest |S| the arm can reach), each in
 [0, 1] and 0 exactly at the singularity.
+
+This module is the one definition of each of these formulas (S and its gradient, det J, the
+nearest singularity, the angle of q3 or q5 from the nearest singular kπ); the kinematics, the
+controller, the simulator and the safety limiter call it rather than restating them.
 """
 
 from __future__ import annotations
