@@ -23,6 +23,7 @@ from teachapp.geometry.rotation import (
     quat_xyzw_from_matrix,
     quat_xyzw_from_rpy,
     quat_xyzw_multiply,
+    quat_xyzw_turned_about_z,
     wxyz_to_xyzw,
     xyzw_to_wxyz,
     yaw_of_quat_xyzw,
@@ -156,6 +157,15 @@ def test_rotations_about_an_axis_and_z_are_pinocchios_exp3(axis: np.ndarray, the
     w, x, y, z = quat_wxyz_about_z(theta)
     np.testing.assert_allclose(pin.Quaternion(w, x, y, z).toRotationMatrix(), Rz, atol=1e-14)
     np.testing.assert_allclose(matrix_about_z(theta), Rz, atol=1e-14)
+
+
+@settings(max_examples=200)
+@given(q=unit_quats_xyzw(), theta=angle)
+def test_turning_about_z_is_rz_times_the_rotation(q: np.ndarray, theta: float) -> None:
+    """R(quat_xyzw_turned_about_z(θ, q)) = exp3((0, 0, θ)) · R(q) (Eigen's matrices)."""
+    Rz = pin.exp3(np.array([0.0, 0.0, theta]))
+    got = quat_xyzw_turned_about_z(theta, q)
+    np.testing.assert_allclose(_pin_matrix_xyzw(got), Rz @ _pin_matrix_xyzw(q), atol=1e-14)
 
 
 @settings(max_examples=200)

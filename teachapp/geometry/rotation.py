@@ -134,6 +134,18 @@ def quat_xyzw_about_z(theta_rad: float) -> QuatXyzw:
     return (0.0, 0.0, math.sin(0.5 * theta_rad), math.cos(0.5 * theta_rad))
 
 
+def quat_xyzw_turned_about_z(theta_rad: float, quat_xyzw: Vector) -> QuatXyzw:
+    """q_z(θ) ⊗ q for a quaternion q (x, y, z, w): the rotation R(q) followed by Rz(θ).
+
+    The product with :func:`quat_xyzw_about_z` written out (half the multiplications of
+    :func:`quat_xyzw_multiply`): the control loop turns the TCP orientation from Σ_B into Σ_W
+    with it every tick.
+    """
+    x, y, z, w = quat_xyzw
+    c, s = math.cos(0.5 * theta_rad), math.sin(0.5 * theta_rad)
+    return (c * x - s * y, c * y + s * x, c * z + s * w, c * w - s * z)
+
+
 def quat_wxyz_about_z(theta_rad: float) -> QuatWxyz:
     """Quaternion (w, x, y, z) of a rotation by θ [rad] about z."""
     return xyzw_to_wxyz(quat_xyzw_about_z(theta_rad))

@@ -46,9 +46,8 @@ from teachapp.control.params import ControllerParams
 from teachapp.control.step import Controller, StepDiagnostics, controller_step
 from teachapp.geometry.rotation import (
     matrix_about_z,
-    quat_xyzw_about_z,
     quat_xyzw_from_matrix,
-    quat_xyzw_multiply,
+    quat_xyzw_turned_about_z,
 )
 from teachapp.kinematics.mobile_manipulator import ArmState, RobotDescription
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, TickSink, WaypointRecord
@@ -210,7 +209,7 @@ class ControlLoop:
         p_world = np.array([x + c * ex - s * ey, y + s * ex + c * ey, ez])
         # q_world = q_z(θ) ⊗ q_base_ee, quaternion (x, y, z, w).
         quat_xyzw = np.array(
-            quat_xyzw_multiply(quat_xyzw_about_z(th), quat_xyzw_from_matrix(kin.R_base_ee.tolist()))
+            quat_xyzw_turned_about_z(th, quat_xyzw_from_matrix(kin.R_base_ee.tolist()))
         )
         return TickRecord(
             t_ns=state.t_ns,
