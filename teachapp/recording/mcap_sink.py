@@ -12,7 +12,6 @@ problem (an ``ERROR`` event); the rest goes on.
 
 from __future__ import annotations
 
-import math
 import struct
 from typing import IO, Any
 
@@ -22,6 +21,7 @@ from mcap.writer import Writer as McapWriter
 from pydantic import BaseModel
 
 from teachapp import __version__
+from teachapp.control.params import zone_radii_m
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording import messages as msg
 from teachapp.recording.frames import FrameTree
@@ -69,20 +69,6 @@ def check_time(t_ns: int) -> int:
     return t
 
 
-def ring_radii_m(params: BaseModel | None) -> tuple[float, float]:
-    """(inner, outer) ring radius [m] the markers draw: the parameters' ``r_inner_m`` and
-    ``r_outer_m`` (or older names), else the paper's 0.48 / 0.8."""
-
-    def radius(names: tuple[str, ...], default_m: float) -> float:
-        for name in names:
-            value = getattr(params, name, None)
-            if isinstance(value, int | float) and math.isfinite(value):
-                return float(value)
-        return default_m
-
-    return radius(("r_inner_m", "r_i_m", "r_i"), 0.48), radius(("r_outer_m", "r_o_m", "r_o"), 0.8)
-
-
 def register_topics(writer: McapWriter) -> dict[str, int]:
     """Register the schema and channel of every topic (:data:`TOPICS`); topic → channel id.
 
@@ -127,7 +113,7 @@ class McapSink:
         self.stats = stats
         joint_names = list(description.arm.joint_names)
         self._frames = FrameTree(urdf, joint_names)
-        self._markers = MarkerBuilder(description, *ring_radii_m(params))
+        self._markers = MarkerBuilder(description, *zone_radii_m(params))
         self._marker_period_ns = 0 if marker_rate_hz <= 0 else round(1e9 / marker_rate_hz)
         self._last_marker_ns: int | None = None
         self._seq = 0

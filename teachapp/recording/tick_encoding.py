@@ -26,8 +26,8 @@ from typing import Any
 import numpy as np
 
 from teachapp.errors import RecordingError
+from teachapp.geometry.rotation import quat_xyzw_multiply
 from teachapp.recording.cdr import CdrLayout
-from teachapp.recording.frames import quat_mul
 from teachapp.recording.mcap_append import (
     MCAP_OPCODE_MESSAGE,
     MESSAGE_RECORD_FIXED,
@@ -174,7 +174,7 @@ class TickEncoder:
             lay.writer.float64s(edge.translation_m)
             lay.slot("d", 4)
             ax, ay, az, aw = edge.quat_xyzw
-            u = quat_mul(edge.quat_xyzw, (*edge.axis, 0.0))
+            u = quat_xyzw_multiply(edge.quat_xyzw, (*edge.axis, 0.0))
             coefs.append((*u, ax, ay, az, aw))
         self._tf, self._tf_c = lay.compile()
         self._tf_coefs = tuple(coefs)
