@@ -30,6 +30,7 @@ from teachapp.control.params import ControllerParams
 from teachapp.errors import TeachappError
 from teachapp.recording.records import EventRecord
 from teachapp.webapp.access import ControlGate, TokenLike
+from teachapp.webapp.camera import frame_box, set_initial_camera
 from teachapp.webapp.commands import KeyCommands
 from teachapp.webapp.gui import (
     LivePlot,
@@ -123,7 +124,7 @@ class TeachApp:
         )
         params = session.params
         server.gui.configure_theme(control_width="large", dark_mode=False)
-        set_initial_camera(server)
+        self._framed = False  # the first tick sets the first view (see draw)
         self.scene = RobotScene(
             server,
             session.desc,
@@ -426,29 +427,30 @@ class TeachApp:
 
     # --- the hand -------------------------------------------------------------------------
     async def _on_gizmo(self, event: Any) -> None:
-        if not self.gate.holds(event.client_id):
-            if event.phase == "start":
-                notify(event.client, "Watching only", "Take control to guide the robot.", "yellow")
-            return
-        if event.phase == "end":
-            self._dragging = False
-            self.session.release_hand()
-            return
-        if event.phase == "start" or not self._dragging:
-            self.session.grab_hand()
-        self._dragging = True
-        w, x, y, z = (float(v) for v in event.target.wxyz)
-        self.session.set_hand_target(
-            np.asarray(event.target.position, dtype=float), np.array([x, y, z, w])
+        """viser's gizmo callback (a ``TransformControlsEvent``): :meth:`drag_hand` with its
+        fields, nothing else."""
+        self.drag_hand(
+            event.client_id, event.target.position, event.target.wxyz, event.phase, event.client
         )
 
     def drag_hand(
-        self, client_id: int, position_world_m: Any, wxyz: Any | None, phase: str
+        self,
+        client_id: int | None,
+        position_world_m: Any,
+        wxyz: Any | None,
+        phase: str,
+        client: Any = None,
     ) -> bool:
-        """What a gizmo event does, callable without a browser (tests, scripts).
+        """What a gizmo event does: the one code path of the page's gizmo and of scripts.
 
-        ``wxyz=None``: a position-only target (no torque)."""
+        ``phase``: viser's ``"start"``, ``"update"`` or ``"end"`` of a drag. The gizmo's
+        position [m] and orientation ``wxyz`` (viser's order w, x, y, z; ``None``: a
+        position-only target, no torque) in Σ_W become the spring hand's target, whose
+        orientation the hand model takes as (x, y, z, w). Only the holder drags; anyone else
+        gets a toast at the start of a drag. Returns whether the event was the holder's."""
         if not self.gate.holds(client_id):
+            if phase == "start":
+                notify(client, "Watching only", "Take control to guide the robot.", "yellow")
             return False
         if phase == "end":
             self._dragging = False
@@ -457,11 +459,11 @@ class TeachApp:
         if phase == "start" or not self._dragging:
             self.session.grab_hand()
         self._dragging = True
-        quat = None
+        quat_xyzw = None
         if wxyz is not None:
             w, x, y, z = (float(v) for v in wxyz)
-            quat = np.array([x, y, z, w])
-        self.session.set_hand_target(np.asarray(position_world_m, dtype=float), quat)
+            quat_xyzw = np.array([x, y, z, w])
+        self.session.set_hand_target(np.asarray(position_world_m, dtype=float), quat_xyzw)
         return True
 
     # --- the view thread ------------------------------------------------------------------
@@ -512,6 +514,9 @@ class TeachApp:
 
     def draw(self, tick: Any, *, panels: bool = True, plot: bool = True) -> None:
         """One view frame from one tick (called by the view thread)."""
+        if not self._framed:  # pages that open from now on frame the robot where it is
+            self._framed = True
+            set_initial_camera(self.server, frame_box(*self.scene.extent_world(tick)))
         with self.server.atomic():
             self.scene.update(tick)
             if not self._dragging:
@@ -545,12 +550,6 @@ def bias_text(bias_sensor: Any) -> str:
     f = ", ".join(f"{v:+.2f}" for v in b[:3])
     tau = ", ".join(f"{v:+.3f}" for v in b[3:])
     return f"removed f = ({f}) N, τ = ({tau}) N·m (sensor frame)"
-
-
-def set_initial_camera(server: viser.ViserServer) -> None:
-    """Look at the robot from the front left, about 3 m away."""
-    server.initial_camera.look_at = (-0.2, 0.0, 0.6)
-    server.initial_camera.position = (2.3, -2.9, 2.1)
 
 
 def panel_token(panel: ClientPanel) -> str:

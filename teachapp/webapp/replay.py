@@ -24,7 +24,7 @@ import viser
 from teachapp.errors import RecordingError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
-from teachapp.webapp.app import set_initial_camera
+from teachapp.webapp.camera import frame_box, set_initial_camera
 from teachapp.webapp.gui import legend_markdown
 from teachapp.webapp.robot_model import urdf_from_text, view_urdf
 from teachapp.webapp.scene import MODE_LABELS, RobotScene
@@ -152,7 +152,10 @@ class ReplayApp:
     def _build_gui(self) -> None:
         gui = self.server.gui
         gui.configure_theme(control_width="large", dark_mode=False)
-        set_initial_camera(self.server)
+        if self.timeline.ticks:
+            set_initial_camera(
+                self.server, frame_box(*self.scene.extent_world(self.timeline.ticks[0]))
+            )
         with gui.add_folder("Replay"):
             gui.add_markdown(f"**{self.path.name}** · {self.timeline.duration_s:.1f} s")
             self.play_button = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY)

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 from teachapp.kinematics.mobile_manipulator import RobotDescription, T_base_arm, T_world_base
 from teachapp.recording.records import TickRecord, WaypointRecord
 from teachapp.runtime.loop import quat_xyzw_of_matrix
+from teachapp.webapp.camera import box_corners
 
 Array = NDArray[np.float64]
 RGB = tuple[int, int, int]
@@ -68,6 +69,9 @@ ARROWS: tuple[ArrowKind, ...] = (
 )
 
 BASE_HEIGHT_M = 0.35  # [m]
+ZONE_LINE_M = 0.02  # [m] width of the zone circles (world units: thick from any distance)
+ZONE_IDLE_RGB: RGB = (85, 85, 85)  # a circle whose mode is not on: dark grey on the light floor
+ARROW_ROOM_M = 0.2  # [m] room around the TCP the first view keeps for the arrows (20 N)
 TRAIL_POINTS = 400
 TRAIL_MIN_STEP_M = 0.01  # [m]: a new trail point every centimetre of travel
 
@@ -230,6 +234,7 @@ class RobotScene:
 
         self.server = server
         self.desc = desc
+        self._urdf_model = urdf
         scene = server.scene
         scene.set_up_direction("+z")
         scene.configure_default_lights(enabled=True, cast_shadow=shadows)
@@ -244,10 +249,10 @@ class RobotScene:
         self._r_inner_m = r_inner_m
         self._r_outer_m = r_outer_m
         self.circle_inner = scene.add_line_segments(
-            "/base/zones/r_inner", circle_segments(r_inner_m), (150, 150, 150), thickness=0.008
+            "/base/zones/r_inner", circle_segments(r_inner_m), ZONE_IDLE_RGB, thickness=ZONE_LINE_M
         )
         self.circle_outer = scene.add_line_segments(
-            "/base/zones/r_outer", circle_segments(r_outer_m), (150, 150, 150), thickness=0.008
+            "/base/zones/r_outer", circle_segments(r_outer_m), ZONE_IDLE_RGB, thickness=ZONE_LINE_M
         )
         self.badge = scene.add_label(
             "/base/zones/badge", "UR-Mode", position=(0.0, 0.0, 0.25), anchor="bottom-center"
@@ -282,6 +287,34 @@ class RobotScene:
         self.circle_inner.points = circle_segments(r_inner_m).astype(np.float32)
         self.circle_outer.points = circle_segments(r_outer_m).astype(np.float32)
 
+    def extent_world(self, tick: TickRecord) -> tuple[Array, Array]:
+        """The box (lo, hi) in Σ_W [m] the first view frames: the robot's meshes at the tick's
+        joints, the outer zone circle (r_o about O_M at the TCP height) and
+        :data:`ARROW_ROOM_M` around the TCP for the arrows.
+
+        The meshes' box comes from the URDF scene (computed once per call, ≈ 10 ms); a URDF
+        without one counts as its anchor point."""
+        ap = self.anchor_base_m
+        try:
+            self._urdf_model.update_cfg(np.asarray(tick.q_rad, dtype=float))
+            lo_b, hi_b = (np.asarray(v, dtype=float) for v in self._urdf_model.scene.bounds)
+        except Exception:  # no meshes to measure: the circles and arrows still frame it
+            lo_b, hi_b = ap.copy(), ap.copy()
+        x, y, theta = (float(v) for v in tick.base_pose_world)
+        R, t = rot_z(theta), np.array([x, y, 0.0])
+        tcp = np.asarray(tick.tcp_position_world_m, dtype=float)
+        r_o = self._r_outer_m
+        ring_b = np.array(
+            [[ap[0] + dx, ap[1] + dy, tcp[2]] for dx in (-r_o, r_o) for dy in (-r_o, r_o)]
+        )
+        points = [
+            (box_corners(lo_b, hi_b) @ R.T) + t,
+            ring_b @ R.T + t,
+            box_corners(tcp - ARROW_ROOM_M, tcp + ARROW_ROOM_M),
+        ]
+        allp = np.vstack(points)
+        return allp.min(axis=0), allp.max(axis=0)
+
     def update(self, tick: TickRecord, *, trail: bool = True) -> None:
         """Draw one tick: robot joints, base pose, zones, arrows, trail."""
         x, y, theta = (float(v) for v in tick.base_pose_world)
@@ -298,10 +331,9 @@ class RobotScene:
             self.zones.position = (ap[0], ap[1], z_tcp_base)
         if tick.mode != self._mode:
             self._mode = tick.mode
-            colour = MODE_COLOURS.get(tick.mode, (150, 150, 150))
-            grey = (150, 150, 150)
-            outer = colour if tick.mode in ("pull", "ur") else grey
-            inner = colour if tick.mode in ("push", "ur") else grey
+            colour = MODE_COLOURS.get(tick.mode, ZONE_IDLE_RGB)
+            outer = colour if tick.mode in ("pull", "ur") else ZONE_IDLE_RGB
+            inner = colour if tick.mode in ("push", "ur") else ZONE_IDLE_RGB
             self.circle_outer.colors = _segment_colours(outer, len(self.circle_outer.points))
             self.circle_inner.colors = _segment_colours(inner, len(self.circle_inner.points))
             self.badge.text = MODE_LABELS.get(tick.mode, tick.mode)
