@@ -23,6 +23,7 @@ from teachapp.recording.reader import load_recording
 from teachapp.safety.access import AccessToken
 from teachapp.webapp.headless import CHROMIUM_FLAGS, find_chromium
 from teachapp.webapp.serve import TeachServer, start_teach_server
+from teachapp.webapp.url_token import control_link
 
 pytestmark = pytest.mark.browser
 
@@ -60,8 +61,8 @@ def wait_until(cond: Callable[[], bool], timeout_s: float = 10.0, what: str = ""
 
 
 @pytest.fixture(scope="module")
-def live(tmp_path_factory: pytest.TempPathFactory) -> Any:
-    """(server, page): the page loaded, the token entered, control taken."""
+def chromium(tmp_path_factory: pytest.TempPathFactory) -> Any:
+    """(server, browser): a teaching server with a known token and headless Chromium."""
     executable = chromium_or_skip()
     from playwright.sync_api import sync_playwright
 
@@ -71,36 +72,129 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Any:
     browser = pw.chromium.launch(
         executable_path=executable, args=list(CHROMIUM_FLAGS), headless=True
     )
-    page = browser.new_page(viewport={"width": 1280, "height": 800})
     try:
-        page.goto(ts.url)
-        take = page.get_by_role("button", name="Take control")
-        take.wait_for(timeout=60_000)
-        page.locator("xpath=//label[normalize-space()='Token']/following::input[1]").fill(TOKEN)
-        take.click()
-        wait_until(lambda: ts.app.gate.holder is not None, what="the page to take control")
-        yield ts, page
+        yield ts, browser
     finally:
         browser.close()
         pw.stop()
         ts.close()
 
 
-def test_page_loads_and_canvas_is_not_blank(live: tuple[TeachServer, Any]) -> None:
-    """The 3D canvas shows a scene: its pixels vary (a blank or failed WebGL canvas is one
-    colour) and it has many distinct colours (meshes, grid, circles)."""
+@pytest.fixture(scope="module")
+def live(chromium: tuple[TeachServer, Any]) -> Any:
+    """(server, page): the page loaded, the token typed, control taken."""
+    ts, browser = chromium
+    page = browser.new_page(viewport={"width": 1280, "height": 800})
+    page.goto(ts.url)
+    take = page.get_by_role("button", name="Take control")
+    take.wait_for(timeout=180_000)  # a busy machine without a GPU is slow
+    page.locator("xpath=//label[normalize-space()='Token']/following::input[1]").fill(TOKEN)
+    take.click()
+    wait_until(lambda: ts.app.gate.holder is not None, what="the page to take control")
+    yield ts, page
+
+
+def open_page(ts: TeachServer, browser: Any, url: str) -> tuple[Any, int]:
+    """A new page at ``url`` and its client id, once its control panel is built."""
+    before = set(ts.server.get_clients())
+    page = browser.new_page(viewport={"width": 1024, "height": 700})
+    page.goto(url)
+    page.get_by_role("button", name="Take control").wait_for(timeout=180_000)
+    wait_until(lambda: set(ts.server.get_clients()) - before, what="the new page to connect")
+    (cid,) = set(ts.server.get_clients()) - before
+    wait_until(lambda: cid in ts.app._panels, what="its control panel")
+    return page, cid
+
+
+def test_the_link_with_the_token_gives_control_in_one_click(
+    live: tuple[TeachServer, Any], chromium: tuple[TeachServer, Any]
+) -> None:
+    """Opening the link serve prints (``/?token=…``) holds control without typing, and the
+    page says so; a link with a wrong token leaves its page watching. (The page that held
+    control gets it back afterwards, for the tests below.)"""
+    ts, browser = chromium
+    first = ts.app.gate.holder
+    assert first is not None
+    wrong, wrong_id = open_page(ts, browser, control_link(ts.url, "not-the-token"))
+    try:
+        wait_until(lambda: "Wrong token" in wrong.content(), what="the wrong link's toast")
+        assert ts.app.gate.holder == first and not ts.app.gate.holds(wrong_id)
+    finally:
+        wrong.close()
+    page, cid = open_page(ts, browser, ts.control_url)
+    try:
+        wait_until(lambda: ts.app.gate.holds(cid), what="the link's page to take control")
+        page.get_by_text("You hold control").first.wait_for(timeout=10_000)
+    finally:
+        page.close()
+        wait_until(lambda: ts.app.gate.holder is None, what="the link's page to let go")
+        assert ts.app.take_control(first, TOKEN)
+
+
+def robot_box_world(ts: TeachServer, tick: Any) -> np.ndarray:
+    """The 8 corners (8, 3) in Σ_W [m] of the box of the robot's meshes at ``tick``: a fresh
+    URDF (yourdfpy's own forward kinematics, not the page's) placed at the tick's base pose."""
+    from teachapp.webapp.robot_model import view_urdf
+
+    urdf = view_urdf(ts.session.desc)
+    urdf.update_cfg(np.asarray(tick.q_rad, dtype=float))
+    lo, hi = (np.asarray(v, dtype=float) for v in urdf.scene.bounds)
+    corners = np.array(
+        [
+            [(lo, hi)[i][0], (lo, hi)[j][1], (lo, hi)[k][2]]
+            for i in (0, 1)
+            for j in (0, 1)
+            for k in (0, 1)
+        ]
+    )
+    x, y, theta = (float(v) for v in tick.base_pose_world)
+    c, s = np.cos(theta), np.sin(theta)
+    R = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+    return corners @ R.T + np.array([x, y, 0.0])
+
+
+def canvas_image(page: Any, box: Any) -> np.ndarray:
+    """The canvas's pixels (H, W, 3) as a float array."""
     from PIL import Image
 
-    _, page = live
-    time.sleep(1.0)  # let a few frames render
-    canvas = page.locator("canvas").first
-    box = canvas.bounding_box()
+    clip = {k: box[k] for k in ("x", "y", "width", "height")}
+    return np.asarray(Image.open(io.BytesIO(page.screenshot(clip=clip))).convert("RGB"), float)
+
+
+def test_the_robot_is_drawn_where_it_is(live: tuple[TeachServer, Any]) -> None:
+    """Hiding the robot's meshes changes the page's pixels, and the pixels that change lie in
+    the robot's box projected through the page's own camera (pose and field of view as the
+    browser reports them): the robot is drawn, where it is. Fails for a blank canvas, for a
+    scene without the robot, and for a robot drawn elsewhere."""
+    ts, page = live
+    page.add_style_tag(content="[class*=Notification-root] { display: none !important; }")
+    ts.session.release_hand()
+    tick = tick_after(ts, 5)
+    box = page.locator("canvas").first.bounding_box()
     assert box is not None and box["width"] > 100 and box["height"] > 100
-    img = np.asarray(Image.open(io.BytesIO(page.screenshot())).convert("RGB"), dtype=float)
-    view = img[:, : int(img.shape[1] * 0.6)]  # left of the control panel
-    assert float(view.std()) > 10.0
-    colours = np.unique(view.reshape(-1, 3).astype(np.uint8), axis=0)
-    assert len(colours) > 200
+    client = ts.server.get_clients()[ts.app.gate.holder]
+    eye = np.asarray(client.camera.position, dtype=float)
+    w, x, y, z = (float(v) for v in client.camera.wxyz)
+    R_world_cam = pin.Quaternion(w, x, y, z).toRotationMatrix()
+    uv = np.array(
+        [_project(eye, R_world_cam, client.camera.fov, p, box) for p in robot_box_world(ts, tick)]
+    ) - np.array([box["x"], box["y"]])
+    time.sleep(1.0)  # let a few frames render
+    shown = canvas_image(page, box)
+    try:
+        ts.app.scene.urdf.show_visual = False
+        time.sleep(1.5)
+        hidden = canvas_image(page, box)
+    finally:
+        ts.app.scene.urdf.show_visual = True
+    changed = np.max(np.abs(shown - hidden), axis=2) > 30.0
+    rows, cols = np.nonzero(changed)
+    margin_px = 8.0  # antialiasing, outlines
+    (u0, v0), (u1, v1) = uv.min(axis=0) - margin_px, uv.max(axis=0) + margin_px
+    inside = (cols >= u0) & (cols <= u1) & (rows >= v0) & (rows <= v1)
+    area_px = (u1 - u0) * (v1 - v0)
+    assert len(rows) > 0.05 * area_px, "hiding the robot hardly changed the page"
+    assert float(inside.mean()) > 0.97, "pixels changed outside the robot's projected box"
 
 
 def _project(

@@ -194,10 +194,17 @@ def test_cli_serve_refuses_remote_bind_and_has_example() -> None:
 
 
 def test_cli_serve_prints_url_and_token_and_stops_on_ctrl_c(tmp_path: Path) -> None:
-    """`teachapp serve` prints a loopback URL that answers HTTP, a control token, the guard
-    profile in use (barrier by default) and the bias removed by the tare at start; Ctrl-C
-    (SIGINT) stops it cleanly (exit code 0)."""
+    """`teachapp serve` prints one loopback URL, which answers HTTP and carries the control
+    token it prints (the one-click link), the guard profile in use (barrier by default) and the bias
+    removed by the tare at start; Ctrl-C (SIGINT) stops it cleanly (exit code 0)."""
+    import urllib.parse
+
     text = run_serve_until_ready(["--port", "0", "--recordings", str(tmp_path)], check_url=True)
+    assert len([w for w in text.split() if w.startswith("http://")]) == 1
+    (link_line,) = [line for line in text.splitlines() if line.startswith("teachapp: open ")]
+    url = link_line.split()[2]
+    (token,) = urllib.parse.parse_qs(urllib.parse.urlsplit(url).query)["token"]
+    assert f"control token: {token} " in text
     assert "guard profile 'barrier'" in text
     assert "force-torque sensor tared: removed f = (" in text and "N·m" in text
 

@@ -10,7 +10,8 @@ Threads::
 
 Viser is a view: it never sees every tick and never logs data; a slow or closed browser only
 makes viser drop intermediate states. One client holds control (it entered the token printed
-in the terminal); it alone moves the hand, marks waypoints, records, changes parameters. Every
+in the terminal, or opened the terminal's link that carries it); it alone moves the hand, marks
+waypoints, records, changes parameters. Every
 client may press STOP. When the holder disconnects, the hand is released and the robot halted;
 so too when its connection goes silent (:mod:`teachapp.webapp.liveness`: a ping every 25 ms,
 the pong due within 60 ms) — then the holder must take control again.
@@ -44,6 +45,7 @@ from teachapp.webapp.recordings_panel import RecordingsPanel
 from teachapp.webapp.robot_model import view_urdf
 from teachapp.webapp.scene import RobotScene, xyzw_to_wxyz
 from teachapp.webapp.session import TeachSession, serve_default_params
+from teachapp.webapp.url_token import token_from_url
 
 VIEW_RATE_HZ = 40.0  # [Hz] 3D updates (viser sends at most ~60 batches/s)
 PANEL_EVERY = 8  # status and gauges every 8th view frame (5 Hz)
@@ -227,6 +229,24 @@ class TeachApp:
             client.scene.configure_default_lights(enabled=True, cast_shadow=shadows.value)
 
         shadows.on_update(on_shadows)
+        if self.needs_token:  # the one-click link: the token in the page's URL
+            threading.Thread(
+                target=self.take_control_from_url,
+                args=(client,),
+                name="teachapp-url-token",
+                daemon=True,
+            ).start()
+
+    def take_control_from_url(self, client: viser.ClientHandle) -> bool:
+        """Take control with the token in the page's URL (``?token=…``,
+        :mod:`teachapp.webapp.url_token`), if it carries one; a wrong one is told like a
+        wrongly typed token. Blocks until the page answers (up to
+        :data:`~teachapp.webapp.url_token.READ_TIMEOUT_S`): a thread of its own, so that
+        neither viser's event loop nor its small thread pool waits."""
+        text = token_from_url(client)
+        if not text or client.client_id not in self._panels:
+            return False
+        return self.take_control(client.client_id, text, client)
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         self._panels.pop(client.client_id, None)

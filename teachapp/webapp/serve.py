@@ -15,7 +15,9 @@ The guards use the ``"barrier"`` profile unless ``--params`` sets ``guard_profil
 
 from __future__ import annotations
 
+import contextlib
 import gc
+import io
 import socket
 import threading
 import time
@@ -39,6 +41,7 @@ from teachapp.webapp.session import (
     serve_default_params,
     serve_params,
 )
+from teachapp.webapp.url_token import control_link
 
 FIRST_READING_TIMEOUT_S = 2.0  # [s] longest wait for the first sensor reading (tare at start)
 
@@ -78,6 +81,13 @@ class TeachServer:
         if ":" in shown:
             shown = f"[{shown}]"
         return f"http://{shown}:{self.server.get_port()}"
+
+    @property
+    def control_url(self) -> str:
+        """:attr:`url` with the token in it: control in one click (:mod:`~.url_token`)."""
+        if self.token is None:
+            return self.url
+        return control_link(self.url, token_text(self.token))
 
     def close(self) -> Path | None:
         """Finish any recording, stop view, control and server; returns the last recording."""
@@ -128,7 +138,10 @@ def start_teach_server(
     )
     if port != 0 and not _port_free(host, port):
         raise InvalidInputError(f"port {port} on {host} is in use; pick another with --port")
-    server = viser.ViserServer(host=host, port=port, verbose=verbose)
+    # viser prints a banner with the bare address; serve prints the link with the token.
+    quiet = contextlib.nullcontext() if verbose else contextlib.redirect_stdout(io.StringIO())
+    with quiet:
+        server = viser.ViserServer(host=host, port=port, verbose=verbose)
     try:
         app = TeachApp(server, session, token=tok, replay_host=host)
         # Everything loaded so far (meshes, models) lives as long as the app: move it out of
@@ -220,9 +233,12 @@ def serve(
     else:
         print("teachapp: force-torque sensor not tared (--no-zero-bias)", flush=True)
     leftovers = ts.app.recordings.leftovers()
-    print(f"teachapp: open {ts.url}", flush=True)
+    print(f"teachapp: open {ts.control_url}  (control in one click, on this machine)", flush=True)
     if ts.token is not None:
-        print(f"teachapp: control token: {token_text(ts.token)}", flush=True)
+        text = token_text(ts.token)
+        print(
+            f"teachapp: control token: {text}  (other devices: type it into the page)", flush=True
+        )
     print(f"teachapp: recordings go to {recordings_dir}/", flush=True)
     print(f"teachapp: control loop at {ts.session.rate_hz:g} Hz, {ts.session.realtime_priority}")
     for part in leftovers:
