@@ -88,8 +88,10 @@ def live(chromium: tuple[TeachServer, Any]) -> Any:
     page.goto(ts.url)
     take = page.get_by_role("button", name="Take control")
     take.wait_for(timeout=180_000)  # a busy machine without a GPU is slow
-    page.locator("xpath=//label[normalize-space()='Token']/following::input[1]").fill(TOKEN)
-    take.click()
+    page.locator("xpath=//label[normalize-space()='Token']/following::input[1]").fill(
+        TOKEN, timeout=180_000
+    )
+    take.click(timeout=180_000)
     wait_until(lambda: ts.app.gate.holder is not None, what="the page to take control")
     yield ts, page
 
@@ -153,6 +155,21 @@ def robot_box_world(ts: TeachServer, tick: Any) -> np.ndarray:
     return corners @ R.T + np.array([x, y, 0.0])
 
 
+FRAMES_JS = """(n) => new Promise((done) => {
+  let k = 0;
+  const frame = () => (++k >= n ? done(k) : requestAnimationFrame(frame));
+  requestAnimationFrame(frame);
+})"""
+"""Resolves after the page drew ``n`` more frames."""
+
+
+def settle(page: Any, frames: int = 3) -> None:
+    """Let what the server sent arrive (0.5 s), then let the page draw ``frames`` frames:
+    a page without a GPU on a busy machine draws about one a second."""
+    time.sleep(0.5)
+    page.evaluate(FRAMES_JS, frames)
+
+
 def canvas_image(page: Any, box: Any) -> np.ndarray:
     """The canvas's pixels (H, W, 3) as a float array."""
     from PIL import Image
@@ -179,11 +196,11 @@ def test_the_robot_is_drawn_where_it_is(live: tuple[TeachServer, Any]) -> None:
     uv = np.array(
         [_project(eye, R_world_cam, client.camera.fov, p, box) for p in robot_box_world(ts, tick)]
     ) - np.array([box["x"], box["y"]])
-    time.sleep(1.0)  # let a few frames render
+    settle(page)
     shown = canvas_image(page, box)
     try:
         ts.app.scene.urdf.show_visual = False
-        time.sleep(1.5)
+        settle(page)
         hidden = canvas_image(page, box)
     finally:
         ts.app.scene.urdf.show_visual = True
