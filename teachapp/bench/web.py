@@ -441,13 +441,21 @@ def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Pat
         ts = start_teach_server(port=0, recordings_dir=Path(tmp), token=AccessToken(TOKEN))
         pw = sync_playwright().start()
         try:
-            browser, page = _open_page(pw, executable, ts.url, width=width, height=height)
-            _wait(lambda: ts.app.gate.holder is not None, 20.0)
+            browser = pw.chromium.launch(executable_path=executable, args=list(CHROMIUM_FLAGS))
+            page = browser.new_page(viewport={"width": width, "height": height})
+            page.goto(ts.control_url)  # the terminal's one-click link: control without typing
+            if not _wait(lambda: ts.app.gate.holder is not None, 180.0):
+                raise RuntimeError("the page did not take control with the link")
             cid = ts.app.gate.holder
+            # A picture of the simulated robot, not a safety check: on a busy machine without
+            # a GPU the page answers pings late, and the watchdog would end the pictured pull.
+            # Waypoints are marked from here, not with the W key, whose camera jump (viser's
+            # WASD keys, undone only once the page reports its camera) a slow page may keep.
+            ts.app.liveness.stop()
             tick = ts.session.view.latest
             assert tick is not None and cid is not None
             p0 = np.array(tick.tcp_position_world_m)
-            page.keyboard.press("w")
+            ts.app.on_waypoint(cid, None)
             pull = np.array([-0.35, -0.1, 0.0])  # [m] out of the ring: Pull-Mode
             ts.app.drag_hand(cid, p0 + pull, None, "start")
             # The hand walks on backwards at 0.2 m/s, the base follows (forces stay visible).
@@ -458,13 +466,13 @@ def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Pat
             walker = threading.Thread(target=_walk, args=(ts.session, walk, walking), daemon=True)
             walker.start()
             time.sleep(2.5)
-            page.keyboard.press("w")
+            ts.app.on_waypoint(cid, None)
             time.sleep(1.0)
             # Hide the toasts (the software-WebGL warning of headless Chromium, waypoint toasts).
             page.add_style_tag(content="[class*=Notification-root] { display: none !important; }")
             time.sleep(1.0)
             out.parent.mkdir(parents=True, exist_ok=True)
-            page.screenshot(path=str(out))
+            page.screenshot(path=str(out), timeout=180_000)
             walking.set()
             walker.join()
             browser.close()

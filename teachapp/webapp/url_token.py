@@ -27,8 +27,8 @@ import urllib.parse
 from typing import Any
 
 LINK_PARAM = "token"  # the query parameter of the link
-READ_TIMEOUT_S = 30.0  # [s] longest wait: the page answers after loading the scene (slow
-# without a GPU on a busy machine: over 5 s was seen)
+READ_TIMEOUT_S = 120.0  # [s] longest wait: the page answers once it has taken in the scene
+# (a page without a GPU on a busy machine took from 5 s to over 30 s)
 STORAGE_KEY = "teachapp-url-token-{client_id}"
 VISER_STORAGE_PREFIX = "viser-user:"  # viser 1.1.1 stores local_storage keys under this prefix
 
