@@ -196,15 +196,18 @@ def test_the_robot_is_drawn_where_it_is(live: tuple[TeachServer, Any]) -> None:
     uv = np.array(
         [_project(eye, R_world_cam, client.camera.fov, p, box) for p in robot_box_world(ts, tick)]
     ) - np.array([box["x"], box["y"]])
-    settle(page)
-    shown = canvas_image(page, box)
-    try:
-        ts.app.scene.urdf.show_visual = False
+    for _ in range(6):  # a slow page may still be drawing the scene's backlog (the meshes)
         settle(page)
-        hidden = canvas_image(page, box)
-    finally:
-        ts.app.scene.urdf.show_visual = True
-    changed = np.max(np.abs(shown - hidden), axis=2) > 30.0
+        shown = canvas_image(page, box)
+        try:
+            ts.app.scene.urdf.show_visual = False
+            settle(page)
+            hidden = canvas_image(page, box)
+        finally:
+            ts.app.scene.urdf.show_visual = True
+        changed = np.max(np.abs(shown - hidden), axis=2) > 30.0
+        if changed.mean() > 0.01:
+            break
     rows, cols = np.nonzero(changed)
     margin_px = 8.0  # antialiasing, outlines
     (u0, v0), (u1, v1) = uv.min(axis=0) - margin_px, uv.max(axis=0) + margin_px

@@ -424,6 +424,14 @@ def _walk(session: Any, path: Any, stop: threading.Event, rate_hz: float = 50.0)
     session.hand.release()
 
 
+FRAMES_JS = """(n) => new Promise((done) => {
+  let k = 0;
+  const frame = () => (++k >= n ? done(k) : requestAnimationFrame(frame));
+  requestAnimationFrame(frame);
+})"""
+"""Resolves after the page drew ``n`` more frames."""
+
+
 def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Path:
     """A screenshot of the live page while the hand pulls the robot into Pull-Mode, with two
     waypoints marked (for the README)."""
@@ -452,6 +460,10 @@ def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Pat
             # Waypoints are marked from here, not with the W key, whose camera jump (viser's
             # WASD keys, undone only once the page reports its camera) a slow page may keep.
             ts.app.liveness.stop()
+            # The page answers the link's token before it has drawn the scene's backlog (its
+            # meshes come on another stream): give a slow page time to draw the robot.
+            page.evaluate(FRAMES_JS, 5)
+            time.sleep(15.0)
             tick = ts.session.view.latest
             assert tick is not None and cid is not None
             p0 = np.array(tick.tcp_position_world_m)
