@@ -463,7 +463,7 @@ def screenshot(path: str | Path, *, width: int = 1400, height: int = 860) -> Pat
             # The page answers the link's token before it has drawn the scene's backlog (its
             # meshes come on another stream): give a slow page time to draw the robot.
             page.evaluate(FRAMES_JS, 5)
-            time.sleep(15.0)
+            time.sleep(45.0)
             tick = ts.session.view.latest
             assert tick is not None and cid is not None
             p0 = np.array(tick.tcp_position_world_m)
