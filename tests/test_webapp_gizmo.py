@@ -98,8 +98,12 @@ def browser(ts: TeachServer) -> Iterator[Browser]:
 
 
 def tcp_pose_world(ts: TeachServer) -> tuple[np.ndarray, np.ndarray]:
-    """The TCP's position [m] and rotation matrix in Σ_W now (hand released)."""
+    """The TCP's position [m] and rotation matrix in Σ_W once the robot is at rest (hand
+    released; the previous test's drag may still be dying out)."""
+    t_end = time.monotonic() + 10.0
     tick = tick_after(ts, 5)
+    while float(np.max(np.abs(tick.qd_rad_s))) > 1e-4 and time.monotonic() < t_end:
+        tick = tick_after(ts, 5)
     x, y, z, w = (float(v) for v in tick.tcp_quat_world_xyzw)
     return np.array(tick.tcp_position_world_m), pin.Quaternion(w, x, y, z).toRotationMatrix()
 
