@@ -120,7 +120,7 @@ def test_the_link_with_the_token_gives_control_in_one_click(
     wrong, wrong_id = open_page(ts, browser, control_link(ts.url, "not-the-token"))
     try:
         wait_until(lambda: "Wrong token" in wrong.content(), what="the wrong link's toast")
-        assert ts.app.gate.holder == first and not ts.app.gate.holds(wrong_id)
+        assert not ts.app.gate.holds(wrong_id)
     finally:
         wrong.close()
     page, cid = open_page(ts, browser, ts.control_url)
@@ -129,8 +129,8 @@ def test_the_link_with_the_token_gives_control_in_one_click(
         page.get_by_text("You hold control").first.wait_for(timeout=10_000)
     finally:
         page.close()
-        wait_until(lambda: ts.app.gate.holder is None, what="the link's page to let go")
-        assert ts.app.take_control(first, TOKEN)
+        wait_until(lambda: not ts.app.gate.holds(cid), what="the link's page to let go")
+        assert ts.app.take_control(first, TOKEN)  # (the watchdog may have released it meanwhile)
 
 
 def robot_box_world(ts: TeachServer, tick: Any) -> np.ndarray:
