@@ -10,7 +10,8 @@ Threads::
 
 Viser is a view: it never sees every tick and never logs data; a slow or closed browser only
 makes viser drop intermediate states. One client holds control (it entered the token printed
-in the terminal); it alone moves the hand, marks waypoints, records, changes parameters. Every
+in the terminal, or opened the terminal's link that carries it); it alone moves the hand, marks
+waypoints, records, changes parameters. Every
 client may press STOP. When the holder disconnects, the hand is released and the robot halted;
 so too when its connection goes silent (:mod:`teachapp.webapp.liveness`: a ping every 25 ms,
 the pong due within 60 ms) — then the holder must take control again.
@@ -31,6 +32,7 @@ from teachapp.errors import TeachappError
 from teachapp.geometry.rotation import xyzw_to_wxyz
 from teachapp.recording.records import EventRecord
 from teachapp.webapp.access import ControlGate, TokenLike
+from teachapp.webapp.camera import frame_box, set_initial_camera
 from teachapp.webapp.commands import KeyCommands
 from teachapp.webapp.gui import (
     LivePlot,
@@ -44,6 +46,7 @@ from teachapp.webapp.recordings_panel import RecordingsPanel
 from teachapp.webapp.robot_model import view_urdf
 from teachapp.webapp.scene import RobotScene
 from teachapp.webapp.session import TeachSession, serve_default_params
+from teachapp.webapp.url_token import token_from_url
 
 VIEW_RATE_HZ = 40.0  # [Hz] 3D updates (viser sends at most ~60 batches/s)
 PANEL_EVERY = 8  # status and gauges every 8th view frame (5 Hz)
@@ -124,7 +127,7 @@ class TeachApp:
         )
         params = session.params
         server.gui.configure_theme(control_width="large", dark_mode=False)
-        set_initial_camera(server)
+        self._framed = False  # the first tick sets the first view (see draw)
         self.scene = RobotScene(
             server,
             session.desc,
@@ -227,6 +230,24 @@ class TeachApp:
             client.scene.configure_default_lights(enabled=True, cast_shadow=shadows.value)
 
         shadows.on_update(on_shadows)
+        if self.needs_token:  # the one-click link: the token in the page's URL
+            threading.Thread(
+                target=self.take_control_from_url,
+                args=(client,),
+                name="teachapp-url-token",
+                daemon=True,
+            ).start()
+
+    def take_control_from_url(self, client: viser.ClientHandle) -> bool:
+        """Take control with the token in the page's URL (``?token=…``,
+        :mod:`teachapp.webapp.url_token`), if it carries one; a wrong one is told like a
+        wrongly typed token. Blocks until the page answers (up to
+        :data:`~teachapp.webapp.url_token.READ_TIMEOUT_S`): a thread of its own, so that
+        neither viser's event loop nor its small thread pool waits."""
+        text = token_from_url(client)
+        if not text or client.client_id not in self._panels:
+            return False
+        return self.take_control(client.client_id, text, client)
 
     def _on_disconnect(self, client: viser.ClientHandle) -> None:
         self._panels.pop(client.client_id, None)
@@ -427,29 +448,30 @@ class TeachApp:
 
     # --- the hand -------------------------------------------------------------------------
     async def _on_gizmo(self, event: Any) -> None:
-        if not self.gate.holds(event.client_id):
-            if event.phase == "start":
-                notify(event.client, "Watching only", "Take control to guide the robot.", "yellow")
-            return
-        if event.phase == "end":
-            self._dragging = False
-            self.session.release_hand()
-            return
-        if event.phase == "start" or not self._dragging:
-            self.session.grab_hand()
-        self._dragging = True
-        w, x, y, z = (float(v) for v in event.target.wxyz)
-        self.session.set_hand_target(
-            np.asarray(event.target.position, dtype=float), np.array([x, y, z, w])
+        """viser's gizmo callback (a ``TransformControlsEvent``): :meth:`drag_hand` with its
+        fields, nothing else."""
+        self.drag_hand(
+            event.client_id, event.target.position, event.target.wxyz, event.phase, event.client
         )
 
     def drag_hand(
-        self, client_id: int, position_world_m: Any, wxyz: Any | None, phase: str
+        self,
+        client_id: int | None,
+        position_world_m: Any,
+        wxyz: Any | None,
+        phase: str,
+        client: Any = None,
     ) -> bool:
-        """What a gizmo event does, callable without a browser (tests, scripts).
+        """What a gizmo event does: the one code path of the page's gizmo and of scripts.
 
-        ``wxyz=None``: a position-only target (no torque)."""
+        ``phase``: viser's ``"start"``, ``"update"`` or ``"end"`` of a drag. The gizmo's
+        position [m] and orientation ``wxyz`` (viser's order w, x, y, z; ``None``: a
+        position-only target, no torque) in Σ_W become the spring hand's target, whose
+        orientation the hand model takes as (x, y, z, w). Only the holder drags; anyone else
+        gets a toast at the start of a drag. Returns whether the event was the holder's."""
         if not self.gate.holds(client_id):
+            if phase == "start":
+                notify(client, "Watching only", "Take control to guide the robot.", "yellow")
             return False
         if phase == "end":
             self._dragging = False
@@ -458,11 +480,11 @@ class TeachApp:
         if phase == "start" or not self._dragging:
             self.session.grab_hand()
         self._dragging = True
-        quat = None
+        quat_xyzw = None
         if wxyz is not None:
             w, x, y, z = (float(v) for v in wxyz)
-            quat = np.array([x, y, z, w])
-        self.session.set_hand_target(np.asarray(position_world_m, dtype=float), quat)
+            quat_xyzw = np.array([x, y, z, w])
+        self.session.set_hand_target(np.asarray(position_world_m, dtype=float), quat_xyzw)
         return True
 
     # --- the view thread ------------------------------------------------------------------
@@ -522,6 +544,9 @@ class TeachApp:
 
     def draw(self, tick: Any, *, panels: bool = True, plot: bool = True) -> None:
         """One view frame from one tick (called by the view thread)."""
+        if not self._framed:  # pages that open from now on frame the robot where it is
+            self._framed = True
+            set_initial_camera(self.server, frame_box(*self.scene.extent_world(tick)))
         with self.server.atomic():
             self.scene.update(tick)
             if not self._dragging:
@@ -555,12 +580,6 @@ def bias_text(bias_sensor: Any) -> str:
     f = ", ".join(f"{v:+.2f}" for v in b[:3])
     tau = ", ".join(f"{v:+.3f}" for v in b[3:])
     return f"removed f = ({f}) N, τ = ({tau}) N·m (sensor frame)"
-
-
-def set_initial_camera(server: viser.ViserServer) -> None:
-    """Look at the robot from the front left, about 3 m away."""
-    server.initial_camera.look_at = (-0.2, 0.0, 0.6)
-    server.initial_camera.position = (2.3, -2.9, 2.1)
 
 
 def panel_token(panel: ClientPanel) -> str:
