@@ -70,7 +70,8 @@ class JitterStats:
     period_p99_s: float
     """99th percentile of that interval [s]."""
     lateness_median_s: float
-    """Median delay of a tick's start after its deadline [s]."""
+    """Median delay of a tick's start (its control step, after the requests queued before it)
+    after its deadline [s]."""
     lateness_p99_s: float
     lateness_max_s: float
     """Largest delay of a tick's start after its deadline [s]."""
@@ -267,8 +268,8 @@ class RealtimeRunner:
                 now = clock()
                 if now < deadline:
                     time.sleep((deadline - now) * 1e-9)
+                self._drain_requests()  # between ticks: a slow request makes this tick late
                 start = clock()
-                self._drain_requests()
                 self.latest_tick = self.loop.tick()
                 end = clock()
                 late = start - deadline
