@@ -19,7 +19,15 @@ import sys
 import typer
 
 from teachapp import __version__
-from teachapp.cli import bench_cmd, kinematics_cmd, recording_cmd, serve_cmd, simulate_cmd
+from teachapp.cli import (
+    bench_cmd,
+    emulator_cmd,
+    kinematics_cmd,
+    recording_cmd,
+    robot_cmd,
+    serve_cmd,
+    simulate_cmd,
+)
 from teachapp.errors import TeachappError
 
 app = typer.Typer(
@@ -50,7 +58,15 @@ def _root(
     """Teach a mobile manipulator by hand guidance."""
 
 
-for _module in (kinematics_cmd, simulate_cmd, recording_cmd, serve_cmd, bench_cmd):
+for _module in (
+    kinematics_cmd,
+    simulate_cmd,
+    recording_cmd,
+    serve_cmd,
+    bench_cmd,
+    emulator_cmd,
+    robot_cmd,
+):
     _module.register(app)
 
 

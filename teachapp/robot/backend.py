@@ -18,11 +18,48 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
+
+
+class RobotCondition(StrEnum):
+    """What the robot itself reports about its readiness to move (a real robot's states)."""
+
+    OK = "ok"
+    PROTECTIVE_STOP = "protective stop"
+    SAFEGUARD_STOP = "safeguard stop"
+    EMERGENCY_STOP = "emergency stop"
+    FAULT = "fault"
+    REDUCED_MODE = "reduced mode"
+    LOCAL_MODE = "local mode"
+    PROGRAM_STOPPED = "program stopped"
+    SPEED_SLIDER = "speed slider changed"
+    CONNECTION_LOST = "connection lost"
+    BASE_NOT_READY = "base not ready"
+
+
+@dataclass(frozen=True, slots=True)
+class RobotStatus:
+    """The robot's own state: :attr:`condition` is OK, or what halts teaching and why.
+
+    A backend of a real robot latches the first condition that is not OK: the loop halts
+    (``RobotState.protective_stop`` is True) and nothing resumes until
+    :meth:`RobotBackend.reset_protective_stop` succeeds. The simulator reports OK always.
+    """
+
+    condition: RobotCondition = RobotCondition.OK
+    text: str = ""
+    """Readable: what the robot reported and what to do (e.g. which device)."""
+    speed_scaling: float = 1.0
+    """The robot's speed scaling (UR: speed slider × its own scaling) [-]."""
+
+    @property
+    def ok(self) -> bool:
+        return self.condition is RobotCondition.OK
 
 
 @dataclass(slots=True)
@@ -48,6 +85,9 @@ class RobotState:
     """The robot is in a protective stop and ignores motion commands until reset."""
     stop_reason: str = ""
     """Why the protective stop fired (readable), '' when not stopped."""
+    status: RobotStatus = RobotStatus()
+    """The robot's own state (real robots; see :class:`RobotStatus`). Whenever its condition is
+    not OK, ``protective_stop`` is True too, so the control loop halts on every such state."""
 
 
 @dataclass(slots=True)

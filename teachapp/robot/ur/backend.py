@@ -1,0 +1,361 @@
+"""A UR e-series arm (and optionally a mobile base) as a :class:`RobotBackend`, over ur_rtde 1.6.5.
+
+Usage::
+
+    backend = URBackend(desc, URSetup(host="192.168.1.10"), base=None)   # fixed base
+    backend.connect()          # dashboard, receive, control (uploads the script), watchdog, tare
+    state = backend.read_state()
+    backend.send_command(cmd)  # speedJ(q̇, a, period): feeds the RTDE watchdog every tick
+    backend.disconnect()
+
+One thread (the control thread) calls every method: ur_rtde's interfaces are not thread-safe.
+
+At connect (refused with one line naming what failed): PolyScope ≥ 5 (a CB3 is refused), remote
+control, robot mode RUNNING, no stop active, the robot's payload and TCP equal teachapp's model.
+Then the control script is uploaded, the watchdog armed at :attr:`URSetup.watchdog_hz` and the
+FT sensor tared at standstill.
+
+Every robot state that is not OK (:func:`teachapp.robot.ur.status.ur_status`: stops, fault,
+reduced mode, program stopped / local mode / freedrive, speed slider; a lost connection; a base
+not ready) is latched: ``protective_stop`` turns True with the reason, commands are zero, and
+nothing resumes until :meth:`reset_protective_stop` (the operator's P): the dashboard unlock
+(allowed by UR 5 s after the stop), the script uploaded again, the watchdog armed again (a
+program stop removes it), a re-tare at standstill.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from teachapp.errors import RobotError
+from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription, T_base_arm
+from teachapp.robot.backend import (
+    RobotBackend,
+    RobotCommand,
+    RobotCondition,
+    RobotState,
+    RobotStatus,
+)
+from teachapp.robot.base_drive import MobileBase
+from teachapp.robot.ur.setup import (
+    E_SERIES_RATE_HZ,
+    URSetup,
+    check_payload,
+    check_tcp,
+    polyscope_major,
+    refuse_cb3,
+)
+from teachapp.robot.ur.status import ur_status
+from teachapp.robot.ur.wrench import wrench_sensor_from_tcp_force
+
+Array = NDArray[np.float64]
+
+RECEIVE_VARIABLES = [
+    "timestamp",
+    "actual_q",
+    "actual_qd",
+    "actual_TCP_pose",
+    "actual_TCP_force",
+    "robot_mode",
+    "safety_mode",
+    "safety_status_bits",
+    "runtime_state",
+    "speed_scaling",
+    "payload",
+    "payload_cog",
+    "actual_digital_input_bits",
+]
+UNLOCK_WAIT_S = 5.0
+"""UR unlocks a protective stop only this long after it [s]."""
+SCRIPT_START_TIMEOUT_S = 3.0
+
+
+def open_dashboard(host: str) -> Any:
+    """A connected ur_rtde DashboardClient; RobotError when it cannot connect."""
+    import dashboard_client
+
+    db = dashboard_client.DashboardClient(host)
+    try:
+        db.connect()
+    except RuntimeError as exc:
+        raise RobotError(f"UR dashboard at {host}:29999: {exc}") from None
+    return db
+
+
+def open_receive(host: str, rate_hz: float = E_SERIES_RATE_HZ) -> Any:
+    """A ur_rtde RTDEReceiveInterface with :data:`RECEIVE_VARIABLES`."""
+    import rtde_receive
+
+    try:
+        return rtde_receive.RTDEReceiveInterface(host, rate_hz, RECEIVE_VARIABLES)
+    except RuntimeError as exc:
+        raise RobotError(f"UR RTDE at {host}:30004: {exc}") from None
+
+
+class URBackend(RobotBackend):
+    """The UR arm (+ optional base) behind :class:`RobotBackend` (module docstring)."""
+
+    def __init__(
+        self, desc: RobotDescription, setup: URSetup, base: MobileBase | None = None
+    ) -> None:
+        self.desc = desc
+        self.setup = setup
+        self.base = base
+        self._kin = ArmKinematics(desc)
+        self._R_base_arm = np.array(T_base_arm(desc.mount).rotation)
+        self._db: Any = None
+        self._rx: Any = None
+        self._ctl: Any = None
+        self._latched: RobotStatus | None = None
+        self._latched_at_s = 0.0
+        self._speed_ref = 1.0
+        self._last_ts = -1.0
+        self._seq = 0
+        self._base_pose0 = np.zeros(3)
+        self.version = ""
+        """PolyScope version of the connected robot ("5.15.0")."""
+
+    # --- RobotBackend ---------------------------------------------------------------------------
+    @property
+    def period_s(self) -> float:
+        return 1.0 / E_SERIES_RATE_HZ
+
+    def connect(self) -> None:
+        host, setup = self.setup.host, self.setup
+        try:
+            self._db = open_dashboard(host)
+            major, self.version = polyscope_major(self._db.polyscopeVersion())
+            refuse_cb3(host, major, self.version)
+            if not self._db.isInRemoteControl():
+                raise RobotError(
+                    f"the UR at {host} is in local control: switch it to remote control on the "
+                    "pendant"
+                )
+            self._rx = open_receive(host)
+            live = self._live_status(need_program=False)
+            if not live.ok:
+                raise RobotError(f"the UR at {host} is not ready: {live.text}")
+            check_payload(setup, self._rx.getPayload(), self._rx.getPayloadCog())
+            self._ctl = self._open_control()
+            check_tcp(setup, list(self._ctl.getTCPOffset()), self.desc.mount.tcp_offset_flange_m)
+            self._speed_ref = float(self._rx.getSpeedScaling())
+            self._tare()
+            self._arm_watchdog()  # last: from here on every tick must feed it
+            if self.base is not None:
+                self.base.connect()
+        except RobotError:
+            self.disconnect()
+            raise
+        except RuntimeError as exc:
+            self.disconnect()
+            raise RobotError(f"UR at {host}: {exc}") from None
+
+    def read_state(self) -> RobotState:
+        if self._rx is None:
+            raise RobotError("the UR backend is not connected; call connect() first")
+        rx = self._rx
+        try:
+            connected = bool(rx.isConnected())
+            ts = float(rx.getTimestamp())
+            q = np.array(rx.getActualQ(), dtype=float)
+            qd = np.array(rx.getActualQd(), dtype=float)
+            force_arm = np.array(rx.getActualTCPForce(), dtype=float)
+        except RuntimeError:
+            connected, ts = False, self._last_ts
+            q, qd, force_arm = np.zeros(6), np.zeros(6), np.zeros(6)
+        if not connected:
+            self._latch(
+                RobotStatus(
+                    RobotCondition.CONNECTION_LOST,
+                    f"connection to the UR arm at {self.setup.host} lost",
+                )
+            )
+        else:
+            self._latch(self._live_status(need_program=True))
+        if ts != self._last_ts:
+            self._seq += 1
+            self._last_ts = ts
+        base_pose, base_twist = self._read_base()
+        kin = self._kin.update(q)
+        wrench = wrench_sensor_from_tcp_force(force_arm, kin, self._R_base_arm)
+        status = self._latched or RobotStatus(speed_scaling=self._speed_ref)
+        return RobotState(
+            t_ns=round(ts * 1e9),
+            q_rad=q,
+            qd_rad_s=qd,
+            base_pose_world=base_pose,
+            base_twist_base=base_twist,
+            wrench_sensor=wrench,
+            wrench_seq=self._seq,
+            protective_stop=self._latched is not None,
+            stop_reason=self._latched.text if self._latched else "",
+            status=status,
+        )
+
+    def send_command(self, command: RobotCommand) -> RobotCommand:
+        if self._ctl is None:
+            raise RobotError("the UR backend is not connected; call connect() first")
+        qd = np.asarray(command.qd_rad_s, dtype=float).reshape(6)
+        v, w = float(command.base_v_m_s), float(command.base_omega_rad_s)
+        if self._latched is None and not math.isfinite(float(qd.sum()) + v + w):
+            self._latch(RobotStatus(RobotCondition.FAULT, "non-finite velocity command"))
+        if self._latched is not None:
+            return RobotCommand.zero()  # the watchdog is no longer fed: the script stops
+        try:
+            self._ctl.speedJ(qd.tolist(), self.setup.speedj_accel_rad_s2, self.period_s)
+        except RuntimeError as exc:
+            self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, f"UR arm: {exc}"))
+            return RobotCommand.zero()
+        if self.base is None:
+            return RobotCommand(qd_rad_s=qd)
+        self.base.send_twist(v, w)
+        return RobotCommand(qd_rad_s=qd, base_v_m_s=v, base_omega_rad_s=w)
+
+    def stop(self) -> None:
+        """Operator stop: speedStop and a zero base twist; later commands move again."""
+        if self._ctl is not None:
+            try:
+                if self._ctl.isProgramRunning():
+                    self._ctl.speedStop(self.setup.speed_stop_decel_rad_s2)
+            except RuntimeError:
+                pass
+        if self.base is not None:
+            self.base.stop()
+
+    def reset_protective_stop(self) -> None:
+        """Recover after the operator confirmed (P); raises RobotError saying what is missing."""
+        if self._latched is None:
+            return
+        if self._latched.condition is RobotCondition.CONNECTION_LOST or self._rx is None:
+            raise RobotError(
+                f"the connection to the UR at {self.setup.host} was lost: restart teachapp"
+            )
+        live = self._live_status(need_program=False)
+        if live.condition is RobotCondition.PROTECTIVE_STOP:
+            waited = time.monotonic() - self._latched_at_s
+            if waited < UNLOCK_WAIT_S:
+                raise RobotError(
+                    f"protective stop: UR allows the unlock {UNLOCK_WAIT_S:.0f} s after the stop; "
+                    f"press P again in {UNLOCK_WAIT_S - waited:.1f} s"
+                )
+            answer = self._db.unlockProtectiveStop()
+            del answer
+            live = self._wait_status(lambda s: s.condition is not RobotCondition.PROTECTIVE_STOP)
+        if not live.ok:
+            raise RobotError(f"cannot resume: {live.text}")
+        if not self._db.isInRemoteControl():
+            raise RobotError("cannot resume: the UR is in local control (switch to remote)")
+        if not self._ctl.reuploadScript():
+            raise RobotError("cannot resume: the control script was not accepted")
+        self._wait_status(lambda s: s.ok, need_program=True, timeout_s=SCRIPT_START_TIMEOUT_S)
+        self._tare()
+        self._arm_watchdog()  # a program stop removed it; last, the loop feeds it from now on
+        self._speed_ref = float(self._rx.getSpeedScaling())
+        self._latched = None
+
+    def disconnect(self) -> None:
+        if self.base is not None:
+            try:
+                self.base.disconnect()
+            except RobotError:
+                pass
+        ctl, rx, db = self._ctl, self._rx, self._db
+        self._ctl = self._rx = self._db = None
+        for iface, calls in (
+            (ctl, ("speedStop", "stopScript", "disconnect")),
+            (rx, ("disconnect",)),
+            (db, ("disconnect",)),
+        ):
+            if iface is None:
+                continue
+            for name in calls:
+                try:
+                    getattr(iface, name)()
+                except RuntimeError:
+                    break
+
+    # --- internals ------------------------------------------------------------------------------
+    def _open_control(self) -> Any:
+        import rtde_control
+
+        flags = rtde_control.RTDEControlInterface.FLAG_UPLOAD_SCRIPT
+        return rtde_control.RTDEControlInterface(self.setup.host, E_SERIES_RATE_HZ, flags)
+
+    def _arm_watchdog(self) -> None:
+        if not self._ctl.setWatchdog(self.setup.watchdog_hz):
+            raise RobotError("the UR refused the RTDE watchdog (setWatchdog returned False)")
+
+    def _tare(self) -> None:
+        """zeroFtSensor, only at standstill (hands off is the operator's part)."""
+        deadline = time.monotonic() + 1.0
+        while True:
+            qd_max = float(np.abs(np.array(self._rx.getActualQd(), dtype=float)).max())
+            if qd_max <= self.setup.standstill_rad_s:
+                break
+            if time.monotonic() > deadline:
+                raise RobotError(
+                    f"the arm is moving (|q̇| up to {qd_max:.3f} rad/s): the FT sensor is tared "
+                    "only at standstill"
+                )
+            time.sleep(0.01)
+        if not self._ctl.zeroFtSensor():
+            raise RobotError("the UR refused zeroFtSensor")
+
+    def _live_status(self, need_program: bool) -> RobotStatus:
+        rx = self._rx
+        return ur_status(
+            int(rx.getSafetyStatusBits()),
+            int(rx.getRobotMode()),
+            int(rx.getRuntimeState()),
+            float(rx.getSpeedScaling()),
+            self._speed_ref,
+            need_program=need_program,
+        )
+
+    def _wait_status(
+        self, done: Any, need_program: bool = False, timeout_s: float = 1.0
+    ) -> RobotStatus:
+        deadline = time.monotonic() + timeout_s
+        while True:
+            status = self._live_status(need_program)
+            if done(status) or time.monotonic() > deadline:
+                return status
+            time.sleep(0.01)
+
+    def _latch(self, status: RobotStatus) -> None:
+        if status.ok or self._latched is not None:
+            return
+        if status.condition is RobotCondition.PROGRAM_STOPPED and self._db is not None:
+            try:  # name the pendant taking over when it did
+                if not self._db.isInRemoteControl():
+                    status = RobotStatus(
+                        RobotCondition.LOCAL_MODE,
+                        "the pendant took local control: switch back to remote control",
+                        status.speed_scaling,
+                    )
+            except RuntimeError:
+                pass
+        self._latched = status
+        self._latched_at_s = time.monotonic()
+        self.stop()  # once: speedStop (if the script still runs) and a zero base twist
+
+    def _read_base(self) -> tuple[Array, Array]:
+        if self.base is None:
+            return self._base_pose0.copy(), np.zeros(2)
+        reading = self.base.read()
+        if not reading.connected:
+            self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, "connection to the base lost"))
+        elif not reading.ready:
+            self._latch(
+                RobotStatus(
+                    RobotCondition.BASE_NOT_READY, f"the base is not ready: {reading.state_text}"
+                )
+            )
+        return np.array(reading.pose_world, dtype=float), np.array(
+            [reading.v_m_s, reading.omega_rad_s]
+        )
