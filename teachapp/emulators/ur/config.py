@@ -47,7 +47,8 @@ class HandWrench:
             ) from None
         if len(w) != 6 or not all(math.isfinite(v) for v in (*w, t0, t1)) or not 0 <= t0 < t1:
             raise InvalidInputError(
-                f"--hand-wrench {text!r}: six finite numbers and 0 ≤ T0 < T1 [s]"
+                f"--hand-wrench {text!r}: expected FX,FY,FZ,TX,TY,TZ@T0-T1, six finite numbers "
+                "and 0 ≤ T0 < T1 [s]"
             )
         return HandWrench((w[0], w[1], w[2], w[3], w[4], w[5]), t0, t1)
 

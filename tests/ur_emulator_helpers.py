@@ -1,0 +1,89 @@
+"""Start the UR controller emulator in its own process on a loopback address of its own.
+
+UR's ports are fixed, so each emulator gets its own address 127.A.B.1, with A from this
+process's id and B counting up: tests of one run, and concurrent runs, never share one.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+import subprocess
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+_counter = itertools.count(1)
+
+
+def next_host() -> str:
+    """A loopback address no other emulator of this process uses."""
+    n = next(_counter)
+    return f"127.{20 + os.getpid() % 200}.{n % 250 + 1}.1"
+
+
+class Emulator:
+    """A running emulator process and the lines it printed."""
+
+    def __init__(self, host: str, proc: subprocess.Popen[str]) -> None:
+        self.host = host
+        self.proc = proc
+        self.lines: list[str] = []
+        self._ready = threading.Event()
+        self._reader = threading.Thread(target=self._read, daemon=True)
+        self._reader.start()
+
+    def _read(self) -> None:
+        assert self.proc.stdout is not None
+        for line in self.proc.stdout:
+            self.lines.append(line.rstrip("\n"))
+            if line.strip() == "ready":
+                self._ready.set()
+
+    def wait_ready(self, timeout_s: float = 60.0) -> None:
+        if not self._ready.wait(timeout_s):
+            raise RuntimeError(f"emulator did not start: {self.lines}")
+
+    def log(self) -> str:
+        return "\n".join(self.lines)
+
+    def count(self, text: str) -> int:
+        return sum(text in line for line in self.lines)
+
+    def wait_for(self, text: str, timeout_s: float = 10.0) -> bool:
+        deadline = time.monotonic() + timeout_s
+        while time.monotonic() < deadline:
+            if self.count(text):
+                return True
+            time.sleep(0.02)
+        return False
+
+
+@contextmanager
+def ur_emulator(*args: str) -> Iterator[Emulator]:
+    """``python -m teachapp.emulators.ur --host <own address> *args`` for the ``with`` block."""
+    host = next_host()
+    env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "teachapp.emulators.ur", "--host", host, *args],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+        env=env,
+        cwd=REPO,
+    )
+    emu = Emulator(host, proc)
+    try:
+        emu.wait_ready()
+        yield emu
+    finally:
+        proc.terminate()
+        try:
+            proc.wait(10)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            proc.wait(5)
