@@ -4,6 +4,7 @@ loopback address."""
 
 from __future__ import annotations
 
+import itertools
 import socket
 import struct
 import subprocess
@@ -96,7 +97,7 @@ def test_control_interface_speedj_integrates_at_the_commanded_speed() -> None:
             assert qd1 == pytest.approx(0.2) and qd2 == pytest.approx(0.2)
             assert (q2 - q1) / (t2 - t1) == pytest.approx(0.2, rel=0.02)
             ramp = [(t, qd) for t, _, qd in samples if 0.0 < qd < 0.19]
-            for (ta, qa), (tb, qb) in zip(ramp, ramp[1:], strict=False):
+            for (ta, qa), (tb, qb) in itertools.pairwise(ramp):
                 if tb > ta:
                     assert (qb - qa) / (tb - ta) <= 1.0 + 1e-6
             _wait_emulator_time(rx, rx.getTimestamp() + 0.2)
@@ -179,7 +180,7 @@ def test_cb3_runs_rtde_at_125_hz() -> None:
                 stamps.add(round(rx.getTimestamp(), 6))
                 time.sleep(0.001)
             s = sorted(stamps)
-            steps = [b - a for a, b in zip(s, s[1:], strict=False)]
+            steps = [b - a for a, b in itertools.pairwise(s)]
             assert min(steps) >= 0.008 - 1e-6
             assert rx.getActualTCPForce() == pytest.approx([0.0] * 6)
         finally:
