@@ -54,10 +54,12 @@ class Emulator:
     def count(self, text: str) -> int:
         return sum(text in line for line in self.lines)
 
-    def wait_for(self, text: str, timeout_s: float = 10.0) -> bool:
+    def wait_for(self, text: str, n: int = 1, timeout_s: float = 10.0) -> bool:
+        """At least ``n`` lines with ``text`` arrived within ``timeout_s`` (the emulator's
+        output reaches the test asynchronously)."""
         deadline = time.monotonic() + timeout_s
         while time.monotonic() < deadline:
-            if self.count(text):
+            if self.count(text) >= n:
                 return True
             time.sleep(0.02)
         return False

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Callable
 
 import numpy as np
@@ -82,7 +83,8 @@ class EmulatedArm:
         self.ft_zero = [0.0] * 6
         self.watchdog_hz: float | None = None
         self.watchdog_field = ""
-        self.input_updated_t: dict[str, float] = {}
+        self.input_updated_wall_s: dict[str, float] = {}
+        """Local monotonic time each input register was last written by a client [s]."""
         self.digital_inputs = 0
         self.dropped = False
         """A ``connection-drop`` happened: the servers close every connection and refuse more."""
@@ -125,13 +127,14 @@ class EmulatedArm:
         with self.lock:
             self.watchdog_field = field
             self.watchdog_hz = min_hz if min_hz > 0 else None
-            self.input_updated_t[field] = self.t_s
+            self.input_updated_wall_s[field] = time.monotonic()
             self.log(f"watchdog on {field} at {min_hz:g} Hz (action: stop)")
 
     def inputs_updated(self, names: tuple[str, ...]) -> None:
         with self.lock:
+            now = time.monotonic()
             for n in names:
-                self.input_updated_t[n] = self.t_s
+                self.input_updated_wall_s[n] = now
 
     def start_program(self, name: str) -> bool:
         """A program arrived on the script port; False when the robot cannot run it."""
@@ -195,18 +198,24 @@ class EmulatedArm:
             return "freedrive"
         return "ready"
 
-    def step(self, dt_s: float) -> None:
-        """Advance by ``dt_s`` [s]: injected events, watchdog, integration, joint range."""
+    def step(self, dt_s: float, inputs_pending: Callable[[], bool] = lambda: False) -> None:
+        """Advance by ``dt_s`` [s]: injected events, watchdog, integration, joint range.
+
+        The watchdog is measured in local time from the arrival of each input package, so the
+        emulator's own lateness is never the client's: ``inputs_pending()`` says that input
+        bytes are waiting to be read (they arrived; the emulator has not parsed them yet).
+        """
         with self.lock:
             self.t_s += dt_s
             while self._pending and self._pending[0].t_s <= self.t_s:
                 self._inject(self._pending.pop(0).event)
             if self.watchdog_hz is not None and self.program_running:
-                last = self.input_updated_t.get(self.watchdog_field, self.t_s)
-                if self.t_s - last > 1.0 / self.watchdog_hz:
+                now = time.monotonic()
+                age_s = now - self.input_updated_wall_s.get(self.watchdog_field, now)
+                if age_s > 1.0 / self.watchdog_hz and not inputs_pending():
                     self.log(
-                        f"watchdog: {self.watchdog_field} not updated for "
-                        f"{self.t_s - last:.3f} s (minimum {self.watchdog_hz:g} Hz)"
+                        f"watchdog: {self.watchdog_field} not updated for {age_s:.3f} s "
+                        f"(minimum {self.watchdog_hz:g} Hz)"
                     )
                     self.stop_program("RTDE watchdog")
             self._integrate(dt_s)

@@ -13,6 +13,8 @@ recipe ids are 1, 2, ... per connection in the order set up (ur_rtde assumes so)
 
 from __future__ import annotations
 
+import os
+import select
 import socket
 import struct
 import sys
@@ -23,6 +25,25 @@ from collections.abc import Callable
 from teachapp.emulators.ur import dashboard, rtde, script
 from teachapp.emulators.ur.arm import EmulatedArm
 from teachapp.emulators.ur.config import EmulatorConfig
+
+EMULATOR_PRIORITY = 15
+"""SCHED_FIFO priority of every thread of the emulator, when allowed (a controller is real-time;
+teachapp's control thread runs at 10)."""
+MIN_SLEEP_S = 0.0002
+"""Every controller cycle sleeps at least this long [s]: a real-time thread never spins."""
+
+
+def _real_time() -> str:
+    """SCHED_FIFO for this thread and the threads it starts; best effort, says what it did."""
+    sched = getattr(os, "sched_setscheduler", None)
+    if sched is None or not hasattr(os, "SCHED_FIFO"):
+        return "normal priority"
+    try:
+        sched(0, os.SCHED_FIFO, os.sched_param(EMULATOR_PRIORITY))
+    except OSError:
+        return "normal priority (real-time scheduling refused)"
+    return f"real-time priority (SCHED_FIFO {EMULATOR_PRIORITY})"
+
 
 BANNER = (
     "teachapp UR controller EMULATOR (a test double of UR's published protocols with its own "
@@ -168,6 +189,18 @@ class RtdeServer:
         for c in clients:
             c.close()
 
+    def inputs_pending(self) -> bool:
+        """Input bytes have arrived on some connection that the reader has not taken yet."""
+        with self.lock:
+            socks = [c.conn for c in self.clients if c.inputs and not c.closed]
+        if not socks:
+            return False
+        try:
+            readable, _, _ = select.select(socks, [], [], 0.0)
+        except (OSError, ValueError):
+            return False
+        return bool(readable)
+
     def publish(self, now_s: float) -> None:
         with self.lock:
             due = [c for c in self.clients if c.started and c.output and now_s >= c.next_send_s]
@@ -229,11 +262,12 @@ class UrEmulator:
         self._socks = [rtde_sock, dash_sock, script_sock]
         v = cfg.version
         kind = "e-series, built-in FT sensor" if cfg.e_series else "CB3, no FT sensor"
+        priority = _real_time()  # before any thread starts: they inherit it
         self._out(BANNER)
         self._out(
             f"model {cfg.model}, controller {v[0]}.{v[1]}.{v[2]} ({kind}), {cfg.rate_hz:g} Hz; "
             f"RTDE {cfg.host}:{rtde.PORT}, dashboard {cfg.host}:{dashboard.PORT}, "
-            f"script {cfg.host}:{script.PORT}"
+            f"script {cfg.host}:{script.PORT}; {priority}"
         )
         threading.Thread(
             target=dashboard.serve_dashboard,
@@ -278,7 +312,7 @@ class UrEmulator:
             # Catch up after a late wake-up, but never more than 20 ms of motion in one step.
             dt = min(max(now - sim_t, period), 0.02)
             sim_t += dt
-            self.arm.step(dt)
+            self.arm.step(dt, self.rtde.inputs_pending)
             self.control_script.cycle()
             if self.arm.dropped and not dropped_done:
                 self.log("connection drop: closing every connection, refusing new ones")
@@ -286,5 +320,4 @@ class UrEmulator:
                 dropped_done = True
             self.rtde.publish(sim_t)
             sleep = sim_t + period - (time.monotonic() - t0)
-            if sleep > 0:
-                time.sleep(sleep)
+            time.sleep(max(sleep, MIN_SLEEP_S))

@@ -12,8 +12,9 @@ One thread (the control thread) calls every method: ur_rtde's interfaces are not
 
 At connect (refused with one line naming what failed): PolyScope ≥ 5 (a CB3 is refused), remote
 control, robot mode RUNNING, no stop active, the robot's payload and TCP equal teachapp's model.
-Then the control script is uploaded, the watchdog armed at :attr:`URSetup.watchdog_hz` and the
-FT sensor tared at standstill.
+Then the control script is uploaded and the FT sensor tared at standstill; the RTDE watchdog
+(:attr:`URSetup.watchdog_hz`) is armed by the first command, before the first ``speedJ``: from
+then on a gap of more than 1/f between commands stops the script (reported as program stopped).
 
 Every robot state that is not OK (:func:`teachapp.robot.ur.status.ur_status`: stops, fault,
 reduced mode, program stopped / local mode / freedrive, speed slider; a lost connection; a base
@@ -111,6 +112,7 @@ class URBackend(RobotBackend):
         self._db: Any = None
         self._rx: Any = None
         self._ctl: Any = None
+        self._watchdog_armed = False
         self._latched: RobotStatus | None = None
         self._latched_at_s = 0.0
         self._speed_ref = 1.0
@@ -126,6 +128,9 @@ class URBackend(RobotBackend):
         return 1.0 / E_SERIES_RATE_HZ
 
     def connect(self) -> None:
+        """Connect and check (module docstring); a no-op when connected."""
+        if self._ctl is not None:
+            return
         host, setup = self.setup.host, self.setup
         try:
             self._db = open_dashboard(host)
@@ -145,7 +150,7 @@ class URBackend(RobotBackend):
             check_tcp(setup, list(self._ctl.getTCPOffset()), self.desc.mount.tcp_offset_flange_m)
             self._speed_ref = float(self._rx.getSpeedScaling())
             self._tare()
-            self._arm_watchdog()  # last: from here on every tick must feed it
+            self._watchdog_armed = False  # armed by the first command (see send_command)
             if self.base is not None:
                 self.base.connect()
         except RobotError:
@@ -207,6 +212,11 @@ class URBackend(RobotBackend):
         if self._latched is not None:
             return RobotCommand.zero()  # the watchdog is no longer fed: the script stops
         try:
+            if not self._watchdog_armed:
+                # Armed with the first motion command, not at connect: from here on every tick
+                # must feed it, and the loop's first ticks (warm-up) come after connect().
+                self._arm_watchdog()
+                self._watchdog_armed = True
             self._ctl.speedJ(qd.tolist(), self.setup.speedj_accel_rad_s2, self.period_s)
         except RuntimeError as exc:
             self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, f"UR arm: {exc}"))
@@ -218,7 +228,7 @@ class URBackend(RobotBackend):
 
     def stop(self) -> None:
         """Operator stop: speedStop and a zero base twist; later commands move again."""
-        if self._ctl is not None:
+        if self._link_up():
             try:
                 if self._ctl.isProgramRunning():
                     self._ctl.speedStop(self.setup.speed_stop_decel_rad_s2)
@@ -226,6 +236,22 @@ class URBackend(RobotBackend):
                 pass
         if self.base is not None:
             self.base.stop()
+
+    def _link_up(self) -> bool:
+        """The arm's RTDE links are up (ur_rtde's commands block on a dead link)."""
+        lost = self._latched is not None and (
+            self._latched.condition is RobotCondition.CONNECTION_LOST
+        )
+        try:
+            return (
+                not lost
+                and self._ctl is not None
+                and self._rx is not None
+                and bool(self._rx.isConnected())
+                and bool(self._ctl.isConnected())
+            )
+        except RuntimeError:
+            return False
 
     def reset_protective_stop(self) -> None:
         """Recover after the operator confirmed (P); raises RobotError saying what is missing."""
@@ -254,7 +280,7 @@ class URBackend(RobotBackend):
             raise RobotError("cannot resume: the control script was not accepted")
         self._wait_status(lambda s: s.ok, need_program=True, timeout_s=SCRIPT_START_TIMEOUT_S)
         self._tare()
-        self._arm_watchdog()  # a program stop removed it; last, the loop feeds it from now on
+        self._watchdog_armed = False  # a program stop removed it: the next command arms it
         self._speed_ref = float(self._rx.getSpeedScaling())
         self._latched = None
 
@@ -264,10 +290,11 @@ class URBackend(RobotBackend):
                 self.base.disconnect()
             except RobotError:
                 pass
+        up = self._link_up()
         ctl, rx, db = self._ctl, self._rx, self._db
         self._ctl = self._rx = self._db = None
         for iface, calls in (
-            (ctl, ("speedStop", "stopScript", "disconnect")),
+            (ctl, ("speedStop", "stopScript", "disconnect") if up else ("disconnect",)),
             (rx, ("disconnect",)),
             (db, ("disconnect",)),
         ):

@@ -25,7 +25,7 @@ class URSetup:
     """Acceleration of every ``speedJ`` (leading joint) [rad/s²]."""
     speed_stop_decel_rad_s2: float = 10.0
     """Deceleration of ``speedStop`` [rad/s²]."""
-    watchdog_hz: float = 50.0
+    watchdog_hz: float = 25.0
     """RTDE watchdog: the script stops when no command arrives for 1/f [Hz] (≥ 20)."""
     payload_tol_kg: float = 0.05
     cog_tol_m: float = 0.01
