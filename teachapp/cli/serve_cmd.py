@@ -9,6 +9,7 @@ Example::
 from __future__ import annotations
 
 from pathlib import Path
+from typing import Any
 
 import typer
 
@@ -42,6 +43,9 @@ def register(app: typer.Typer) -> None:
             "--zero-bias/--no-zero-bias",
             help="Tare the force-torque sensor at start (hand released); prints the bias removed.",
         ),
+        robot: str = typer.Option("sim", "--robot", help="sim (default) or ur (a real UR arm)."),
+        ur_host: str | None = typer.Option(None, "--ur-host", help="UR controller address."),
+        payload_kg: float = typer.Option(0.0, "--payload-kg", help="Payload on the UR [kg]."),
     ) -> None:
         """Start the controller on the simulated robot and the teaching page; prints the URL
         and the control token. Keys on the page: W waypoint, R record, U undo, Space stop,
@@ -52,6 +56,7 @@ def register(app: typer.Typer) -> None:
         """
         from teachapp.webapp.serve import serve as run
 
+        factory, robot_text = _robot(robot, ur_host, payload_kg)
         run(
             model=model,
             host=host,
@@ -60,4 +65,24 @@ def register(app: typer.Typer) -> None:
             params_path=params,
             allow_remote=allow_remote,
             zero_bias=zero_bias,
+            backend_factory=factory,
+            robot_text=robot_text,
         )
+
+
+def _robot(robot: str, ur_host: str | None, payload_kg: float) -> tuple[Any, str | None]:
+    """(backend_factory, text) of ``--robot``; (None, None) for the simulator."""
+    from teachapp.errors import InvalidInputError
+
+    if robot == "sim":
+        return None, None
+    if robot != "ur":
+        raise InvalidInputError(f"--robot {robot!r}: one of sim, ur")
+    if not ur_host:
+        raise InvalidInputError("--robot ur needs --ur-host HOST")
+    from functools import partial
+
+    from teachapp.robot.ur.backend import ur_backend
+    from teachapp.robot.ur.setup import URSetup
+
+    return partial(ur_backend, URSetup(host=ur_host, payload_kg=payload_kg)), f"the UR at {ur_host}"

@@ -195,14 +195,18 @@ def serve(
     params_path: Path | None,
     allow_remote: bool,
     zero_bias: bool = True,
+    backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
+    robot_text: str | None = None,
 ) -> None:
-    """Run the teaching page until Ctrl-C (``teachapp serve``)."""
+    """Run the teaching page until Ctrl-C (``teachapp serve``); ``backend_factory`` and its
+    ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator."""
     warning = check_host(host, allow_remote=allow_remote)
     if not 0 <= port <= 65535:
         raise InvalidInputError(f"--port must be in 0..65535, got {port}")
     desc = RobotDescription.named(model)
     params, profile_from = serve_params(params_path)
-    print(f"teachapp: starting the simulated {desc.arm.name} under the controller …", flush=True)
+    robot = robot_text or f"the simulated {desc.arm.name}"
+    print(f"teachapp: starting {robot} under the controller …", flush=True)
     print(f"teachapp: {guard_profile_text(params, profile_from, params_path)}", flush=True)
     ts = start_teach_server(
         desc=desc,
@@ -211,6 +215,7 @@ def serve(
         port=port,
         recordings_dir=recordings_dir,
         zero_bias=zero_bias,
+        backend_factory=backend_factory,
     )
     if warning:
         print(warning, flush=True)

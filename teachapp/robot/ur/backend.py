@@ -386,3 +386,9 @@ class URBackend(RobotBackend):
         return np.array(reading.pose_world, dtype=float), np.array(
             [reading.v_m_s, reading.omega_rad_s]
         )
+
+
+def ur_backend(setup: URSetup, desc: RobotDescription) -> URBackend:
+    """A fixed-base :class:`URBackend`: picklable as ``functools.partial(ur_backend, setup)``,
+    the ``backend_factory`` the control process calls with the description."""
+    return URBackend(desc, setup)
