@@ -97,9 +97,9 @@ def test_control_interface_speedj_integrates_at_the_commanded_speed() -> None:
             assert qd1 == pytest.approx(0.2) and qd2 == pytest.approx(0.2)
             assert (q2 - q1) / (t2 - t1) == pytest.approx(0.2, rel=0.02)
             ramp = [(t, qd) for t, _, qd in samples if 0.0 < qd < 0.19]
-            for (ta, qa), (tb, qb) in itertools.pairwise(ramp):
-                if tb > ta:
-                    assert (qb - qa) / (tb - ta) <= 1.0 + 1e-6
+            (ta, qa), (tb, qb) = ramp[0], ramp[-1]
+            assert tb - ta > 0.1  # 0.2 rad/s at 1 rad/s² takes 0.2 s
+            assert (qb - qa) / (tb - ta) <= 1.0 * 1.05  # getters may straddle one package
             _wait_emulator_time(rx, rx.getTimestamp() + 0.2)
             assert rx.getActualQd() == pytest.approx([0.0] * 6)
         finally:

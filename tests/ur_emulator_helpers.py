@@ -16,6 +16,8 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
+from teachapp.runtime.priority import HELPER_PRIORITY, set_fifo_priority
+
 REPO = Path(__file__).resolve().parents[1]
 _counter = itertools.count(1)
 
@@ -38,6 +40,9 @@ class Emulator:
         self._reader.start()
 
     def _read(self) -> None:
+        # Real-time like the test thread that feeds the watchdog: a normal thread preempted
+        # while it holds the interpreter lock would stall that thread (priority inversion).
+        set_fifo_priority(0, HELPER_PRIORITY)
         assert self.proc.stdout is not None
         for line in self.proc.stdout:
             self.lines.append(line.rstrip("\n"))

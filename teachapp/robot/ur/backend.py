@@ -209,6 +209,15 @@ class URBackend(RobotBackend):
         v, w = float(command.base_v_m_s), float(command.base_omega_rad_s)
         if self._latched is None and not math.isfinite(float(qd.sum()) + v + w):
             self._latch(RobotStatus(RobotCondition.FAULT, "non-finite velocity command"))
+        if self._latched is None and not self._link_up():
+            # Checked every tick: ur_rtde 1.6.5 can crash in speedJ while its receive thread
+            # replaces a dropped connection.
+            self._latch(
+                RobotStatus(
+                    RobotCondition.CONNECTION_LOST,
+                    f"connection to the UR arm at {self.setup.host} lost",
+                )
+            )
         if self._latched is not None:
             return RobotCommand.zero()  # the watchdog is no longer fed: the script stops
         try:
