@@ -22,6 +22,10 @@ def _cmd(*args: str) -> list[str]:
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
 
+def _normal_priority() -> None:
+    os.sched_setscheduler(0, os.SCHED_OTHER, os.sched_param(0))
+
+
 def test_robot_check_leaves_a_running_script_alone() -> None:
     """While teachapp's control script runs and is fed, robot-check prints the controller's
     state and exits 0; the script was neither stopped nor uploaded again, no program command
@@ -34,6 +38,7 @@ def test_robot_check_leaves_a_running_script_alone() -> None:
             text=True,
             env=ENV,
             cwd=REPO,
+            preexec_fn=_normal_priority,  # not the real-time priority of this feeding thread
         )
         deadline = time.monotonic() + 120.0
         while proc.poll() is None and time.monotonic() < deadline:
