@@ -9,6 +9,7 @@ only), simulate (unknown scenarios and bad parameter files only: nothing long ru
 from __future__ import annotations
 
 import json
+import math
 from pathlib import Path
 
 import pytest
@@ -55,6 +56,8 @@ def test_singularity_arguments(q: str, model: str, capsys: pytest.CaptureFixture
 
 
 finite = st.floats(allow_nan=False, allow_infinity=False)
+# the default model's (ur10) documented joint range is ±360° on every joint (arm_models.py)
+in_range = st.floats(-2 * math.pi, 2 * math.pi)
 # not an angle, by construction: no comma inside, and float() refuses it or gives NaN / ±inf
 not_an_angle = st.one_of(
     st.sampled_from(["nan", "-nan", "inf", "-inf", "Infinity", "1e400", "-1e999", "", " "]),
@@ -64,16 +67,33 @@ space = st.sampled_from(["", " ", "  ", "\t"])
 
 
 @_fuzz
-@given(angles=st.lists(finite, min_size=6, max_size=6), pads=st.lists(space, min_size=12))
+@given(angles=st.lists(in_range, min_size=6, max_size=6), pads=st.lists(space, min_size=12))
 def test_six_finite_angles_are_read_exactly(
     angles: list[float], pads: list[str], capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """Six finite numbers (shortest repr, blanks around them) → exit 0 and the JSON echoes the
-    very same six floats (the oracle is the list the text was made from, not a parser)."""
+    """Six finite numbers within the joint range (shortest repr, blanks around them) → exit 0
+    and the JSON echoes the very same six floats (the oracle is the list the text was made
+    from, not a parser)."""
     q = ",".join(f"{pads[2 * k]}{a!r}{pads[2 * k + 1]}" for k, a in enumerate(angles))
     code, out = _run(["singularity", f"--q={q}", "--json"], capsys)
     assert code == 0
     assert json.loads(out)["q"] == angles
+
+
+@_fuzz
+@given(
+    angles=st.lists(in_range, min_size=6, max_size=6),
+    k=st.integers(0, 5),
+    outside=st.floats(2 * math.pi, allow_infinity=False, exclude_min=True),
+    sign=st.sampled_from([1.0, -1.0]),
+)
+def test_a_finite_angle_beyond_the_joint_range_is_refused(
+    angles: list[float], k: int, outside: float, sign: float, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A finite angle beyond ±2π (ur10's joint range) → exit 2 with one line, never a crash of
+    the trigonometry on an absurd angle (1e308 rad once overflowed a sum of angles)."""
+    angles[k] = sign * outside
+    assert _check(["singularity", "--q=" + ",".join(map(repr, angles))], capsys) == 2
 
 
 @_fuzz

@@ -91,6 +91,7 @@ INPUT_COMMANDS: dict[str, Callable[[str, Path], list[str]]] = {
     "urdf --model": lambda p, d: ["urdf", "--model", p, "--out", str(d / "r.urdf")],
     "simulate --params": lambda p, d: ["simulate", "elbow", "--params", p],
     "simulate --model": lambda p, d: ["simulate", "elbow", "--model", p],
+    "robot-check --model": lambda p, d: ["robot-check", "--ur-host", "127.0.0.1", "--model", p],
 }
 
 # Kinds of bad output path (suffix given by the command).
@@ -172,7 +173,7 @@ def _one_error_line(code: int, out: str, err: str, short: bool = True) -> None:
 
 def test_every_command_is_fuzzed() -> None:
     """Every command of the CLI reads or writes a path in this file, or takes none."""
-    takes_no_path = {"models", "bench"}
+    takes_no_path = {"models", "bench", "emulator"}  # names and hosts only
     fuzzed = {k.split()[0] for k in (*INPUT_COMMANDS, *OUTPUT_COMMANDS)} | {"serve"}
     assert set(COMMANDS) == fuzzed | takes_no_path
 

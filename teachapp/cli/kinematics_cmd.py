@@ -24,7 +24,13 @@ import numpy as np
 import typer
 
 from teachapp.errors import InvalidInputError
-from teachapp.kinematics.arm_models import ARM_MODELS, DEFAULT_MODEL, MODEL_NAMES, get_arm_model
+from teachapp.kinematics.arm_models import (
+    ARM_MODELS,
+    DEFAULT_MODEL,
+    MODEL_NAMES,
+    ArmModel,
+    get_arm_model,
+)
 from teachapp.kinematics.singularity import singularity_report
 
 _MODEL_HELP = f"Arm model: {', '.join(MODEL_NAMES)}, or a .toml/.json model file."
@@ -54,6 +60,15 @@ def parse_joint_angles(text: str) -> np.ndarray:
     return np.array(values)
 
 
+def check_joint_range(arm: ArmModel, q_rad: np.ndarray) -> None:
+    """InvalidInputError naming the first angle outside the model's joint range [rad]."""
+    for k, (q, lo, hi) in enumerate(zip(q_rad, arm.q_min_rad, arm.q_max_rad, strict=True), 1):
+        if not lo <= q <= hi:
+            raise InvalidInputError(
+                f"--q: joint {k} = {q:g} rad is outside {arm.name}'s range [{lo:.4f}, {hi:.4f}]"
+            )
+
+
 def _fmt(v: float) -> str:
     return f"{v: .6g}"
 
@@ -78,6 +93,7 @@ def register(app: typer.Typer) -> None:
         """
         angles = parse_joint_angles(q)
         arm = get_arm_model(model)
+        check_joint_range(arm, angles)
         report = singularity_report(arm, angles)
         if as_json:
             out = {"model": arm.name, "q": angles.tolist(), **report.as_dict()}

@@ -41,7 +41,9 @@ COMMANDS: dict[str, str] = {
     "recover": "recording_cmd",
     "replay": "recording_cmd",
     "serve": "serve_cmd",
+    "robot-check": "robot_cmd",
     "bench": "bench_cmd",
+    "emulator": "emulator_cmd",
 }
 """Command name → the module of ``teachapp.cli`` that registers it (in ``--help`` order)."""
 
