@@ -67,7 +67,14 @@ def chromium(tmp_path_factory: pytest.TempPathFactory) -> Any:
     from playwright.sync_api import sync_playwright
 
     rec_dir = tmp_path_factory.mktemp("recordings")
-    ts = start_teach_server(port=0, recordings_dir=rec_dir, token=AccessToken(TOKEN))
+    # Headless Chromium drawing in software on a busy 2-core machine reads its websocket late
+    # (its renderer applies back-pressure, so a ping waits behind view updates): with the 60 ms
+    # production deadline the watchdog drops the hold mid-test. These tests are about the page;
+    # the watchdog itself is tested in test_webapp_liveness.py (a proxy that goes silent, and
+    # Chromium with its own deadline).
+    ts = start_teach_server(
+        port=0, recordings_dir=rec_dir, token=AccessToken(TOKEN), liveness_deadline_s=2.0
+    )
     pw = sync_playwright().start()
     browser = pw.chromium.launch(
         executable_path=executable, args=list(CHROMIUM_FLAGS), headless=True

@@ -35,6 +35,7 @@ from teachapp.robot.backend import RobotBackend
 from teachapp.safety.access import bind_warning, is_loopback_host
 from teachapp.webapp.access import TokenLike, generate_token, token_text
 from teachapp.webapp.app import TeachApp, bias_text
+from teachapp.webapp.liveness import PONG_DEADLINE_S
 from teachapp.webapp.session import (
     DEFAULT_RATE_HZ,
     TeachSession,
@@ -110,6 +111,7 @@ def start_teach_server(
     verbose: bool = False,
     backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
     zero_bias: bool = False,
+    liveness_deadline_s: float = PONG_DEADLINE_S,
 ) -> TeachServer:
     """Start control, the viser server and the view. ``token=True``: generate one; ``None`` or
     ``False``: no token (the first browser that asks holds control; tests only).
@@ -118,7 +120,9 @@ def start_teach_server(
     guards). ``backend_factory(desc)`` builds the robot in the control process (picklable: a
     module-level function or ``functools.partial``); default: the simulated CHIMERA.
     ``zero_bias``: tare the force-torque sensor once the first reading is in (nobody holds the
-    hand yet); the event is :attr:`TeachServer.bias_event`."""
+    hand yet); the event is :attr:`TeachServer.bias_event`. ``liveness_deadline_s`` [s]: how
+    long the holder's browser may take to answer a ping before its hold is dropped
+    (:mod:`teachapp.webapp.liveness`)."""
     desc = desc or RobotDescription()
     params = params or serve_default_params()
     if token is True:
@@ -143,7 +147,13 @@ def start_teach_server(
     with quiet:
         server = viser.ViserServer(host=host, port=port, verbose=verbose)
     try:
-        app = TeachApp(server, session, token=tok, replay_host=host)
+        app = TeachApp(
+            server,
+            session,
+            token=tok,
+            replay_host=host,
+            liveness_deadline_s=liveness_deadline_s,
+        )
         # Everything loaded so far (meshes, models) lives as long as the app: move it out of
         # the garbage collector's sight so that full collections stay short (view pauses).
         gc.collect()
