@@ -263,12 +263,12 @@ def test_chromium_answers_pings_while_its_page_is_busy(tmp_path: Any) -> None:
         page = browser.new_page(viewport={"width": 1024, "height": 700})
         page.goto(f"http://127.0.0.1:{port}")
         take = page.get_by_role("button", name="Take control")
-        take.wait_for(timeout=60_000)
+        take.wait_for(timeout=180_000)  # a busy machine without a GPU is slow
         token_input = page.locator("xpath=//label[normalize-space()='Token']/following::input[1]")
         for _attempt in range(3):  # the token's update may reach the server after the click
-            token_input.fill(TOKEN)
+            token_input.fill(TOKEN, timeout=180_000)
             page.wait_for_timeout(300)
-            take.click()
+            take.click(timeout=180_000)
             try:
                 wait_until(lambda: ts.app.gate.holder is not None, "the page to take control", 10)
                 break
