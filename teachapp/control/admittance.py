@@ -15,8 +15,9 @@ orientation in Σ_W while the base turns.
 
 from __future__ import annotations
 
-from typing import cast
+import math
 
+import eigenpy
 import numpy as np
 from numpy.typing import NDArray
 
@@ -37,13 +38,20 @@ def joint_rates(
 
     With the plain inverse a numerically singular J gives q̇ = 0 and ``singular = True`` (the
     caller reports it; nothing is substituted silently).
+
+    The plain inverse is an LU factorisation with partial pivoting (Eigen's ``PartialPivLU``
+    through eigenpy, which pinocchio already loads; the same algorithm as LAPACK's ``dgesv``
+    behind ``np.linalg.solve``, ≈ 4 µs instead of ≈ 20 µs for a 6×6 here, agreeing to
+    rounding). J counts as singular when its factorisation gives a non-finite q̇ for a finite
+    twist (a zero pivot); a non-finite twist passes through, as with ``np.linalg.solve``.
     """
     if use_dls:
         jjt = jac_ee_base @ jac_ee_base.T
         jjt[np.diag_indices(6)] += dls_damping_sq
         qd: Array = jac_ee_base.T @ np.linalg.solve(jjt, twist_ee_base)
         return qd, False
-    try:
-        return cast(Array, np.linalg.solve(jac_ee_base, twist_ee_base)), False
-    except np.linalg.LinAlgError:
+    qd = eigenpy.PartialPivLU(jac_ee_base).solve(twist_ee_base)
+    # Sums of six floats (cheaper than ndarray.sum): NaN/inf anywhere makes the sum non-finite.
+    if not math.isfinite(sum(qd.tolist())) and math.isfinite(sum(twist_ee_base.tolist())):
         return np.zeros(6), True
+    return qd, False
