@@ -120,18 +120,23 @@ def wrench_sensor_to_base(kin: ArmState, wrench_sensor: Array) -> Array:
 
     f_B = R_BS f_S,    τ_E = R_BS τ_S + (p_S − p_E) × f_B
     """
-    fb_tb = kin.R_base_sensor @ np.reshape(wrench_sensor, (2, 3)).T  # (3, 2): f_B | τ_S in Σ_B
-    fx, fy, fz = float(fb_tb[0, 0]), float(fb_tb[1, 0]), float(fb_tb[2, 0])
-    ps, pe = kin.p_sensor_base_m, kin.p_ee_base_m
-    dx, dy, dz = float(ps[0] - pe[0]), float(ps[1] - pe[1]), float(ps[2] - pe[2])
+    # On floats: numpy's matmul costs more than the 3×3 products for arrays this small.
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = kin.R_base_sensor.tolist()
+    sfx, sfy, sfz, stx, sty, stz = np.asarray(wrench_sensor, dtype=float).reshape(6).tolist()
+    fx = r00 * sfx + r01 * sfy + r02 * sfz
+    fy = r10 * sfx + r11 * sfy + r12 * sfz
+    fz = r20 * sfx + r21 * sfy + r22 * sfz
+    psx, psy, psz = kin.p_sensor_base_m.tolist()
+    pex, pey, pez = kin.p_ee_base_m.tolist()
+    dx, dy, dz = psx - pex, psy - pey, psz - pez
     return np.array(
         [
             fx,
             fy,
             fz,
-            float(fb_tb[0, 1]) + dy * fz - dz * fy,
-            float(fb_tb[1, 1]) + dz * fx - dx * fz,
-            float(fb_tb[2, 1]) + dx * fy - dy * fx,
+            r00 * stx + r01 * sty + r02 * stz + dy * fz - dz * fy,
+            r10 * stx + r11 * sty + r12 * stz + dz * fx - dx * fz,
+            r20 * stx + r21 * sty + r22 * stz + dx * fy - dy * fx,
         ]
     )
 
@@ -145,11 +150,10 @@ def controller_step(
     FT reading (force [N], torque [N·m]) in Σ_S about the sensor origin, shape (6,).
     """
     g = gains
-    q = kin.q_rad
+    _, _, q3, _, q5, _ = kin.q_rad.tolist()
     w_ext = wrench_sensor_to_base(kin, wrench_sensor)
-    fx, fy = float(w_ext[0]), float(w_ext[1])
-    u = kin.p_ee_arm_m
-    ux, uy, uz = float(u[0]), float(u[1]), float(u[2])
+    fx, fy, fz, tqx, tqy, tqz = w_ext.tolist()
+    ux, uy, uz = kin.p_ee_arm_m.tolist()
 
     # Zones (§3.1) and the trailer-hitch projection to the base (Eq. 7, corrected).
     mode, r_m, beta = zone_of(ux, uy, g.r_inner_m, g.r_outer_m)
@@ -167,7 +171,7 @@ def controller_step(
     profile = GUARD_PROFILES[g.guard_profile]
     if g.elbow_guard:
         fex, fey, fez, elbow_on = elbow_guard_force(
-            float(q[2]), ux, uy, uz, g.t_elbow_rad, g.k_elbow_n_rad, profile
+            q3, ux, uy, uz, g.t_elbow_rad, g.k_elbow_n_rad, profile
         )
     else:
         fex = fey = fez = 0.0
@@ -177,7 +181,7 @@ def controller_step(
     jac = kin.jac_ee_base
     if g.wrist_guard:
         tau5, wrist_on = wrist_guard_torque(
-            float(q[4]), g.t_wrist_lo_rad, g.t_wrist_hi_rad, g.k_wrist_nm_rad, profile
+            q5, g.t_wrist_lo_rad, g.t_wrist_hi_rad, g.k_wrist_nm_rad, profile
         )
     else:
         tau5, wrist_on = 0.0, False
@@ -208,15 +212,15 @@ def controller_step(
     fbx = fsx + fex + w5[0] + fhx
     fby = fsy + fey + w5[1] + fhy
     fbz = fez + w5[2] + fhz
-    wx, wy, wz = fx + fbx, fy + fby, float(w_ext[2]) + fbz
-    tx = float(w_ext[3]) + w5[3]
-    ty = float(w_ext[4]) + w5[4]
-    tz = float(w_ext[5]) + w5[5]
+    wx, wy, wz = fx + fbx, fy + fby, fz + fbz
+    tx = tqx + w5[3]
+    ty = tqy + w5[4]
+    tz = tqz + w5[5]
     vx, vy = wx * g.inv_b_v[0], wy * g.inv_b_v[1]
     omega_z = tz * g.inv_b_w[2]
     if g.rotation_compensation and base_w != 0.0:
-        pe = kin.p_ee_base_m
-        vcx, vcy = compensation_velocity(base_w, float(pe[0]), float(pe[1]))
+        pex, pey, _ = kin.p_ee_base_m.tolist()
+        vcx, vcy = compensation_velocity(base_w, pex, pey)
         vx -= vcx
         vy -= vcy
         if g.orientation_compensation:
@@ -227,23 +231,24 @@ def controller_step(
     qd, singular = joint_rates(jac, twist, g.use_dls, g.dls_damping_sq)
 
     # Singularity measures (§2.2).
-    s3, s5 = math.sin(float(q[2])), math.sin(float(q[4]))
+    s3, s5 = math.sin(q3), math.sin(q5)
     if g.det_j_closed_form:
         det_j = det_j_of_factors(g.a2_m, g.a3_m, s3, s5, shoulder)
     else:
         det_j = float(np.linalg.det(jac))
 
     command = RobotCommand(qd_rad_s=qd, base_v_m_s=base_v, base_omega_rad_s=base_w)
-    # One allocation for the five feedback wrenches (rows are independent views).
+    # One allocation for the five feedback wrenches (rows are independent views); a flat list
+    # converts faster than nested ones.
     wrenches = np.array(
         [
-            [fsx, fsy, 0.0, 0.0, 0.0, 0.0],
-            [fex, fey, fez, 0.0, 0.0, 0.0],
-            w5[:6],
-            [fhx, fhy, fhz, 0.0, 0.0, 0.0],
-            [fbx, fby, fbz, w5[3], w5[4], w5[5]],
+            *(fsx, fsy, 0.0, 0.0, 0.0, 0.0),
+            *(fex, fey, fez, 0.0, 0.0, 0.0),
+            *w5[:6],
+            *(fhx, fhy, fhz, 0.0, 0.0, 0.0),
+            *(fbx, fby, fbz, w5[3], w5[4], w5[5]),
         ]
-    )
+    ).reshape(5, 6)
     diag = StepDiagnostics(
         mode=mode,
         r_m=r_m,
