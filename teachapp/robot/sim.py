@@ -201,18 +201,17 @@ class SimulatedChimera(RobotBackend):
             if not math.isfinite(sum(qd_list) + v + w):  # NaN/inf anywhere poisons the sum
                 self._raise_stop("non-finite velocity command")
             else:
-                worst, k = -1.0, 0
-                for i, (x, m) in enumerate(zip(qd_list, self._qd_max_list, strict=True)):
-                    ratio = abs(x) / m
-                    if ratio >= worst:  # >=: the last of equal ratios, like max((r, i))
-                        worst, k = ratio, i
+                ratios = [abs(x) / m for x, m in zip(qd_list, self._qd_max_list, strict=True)]
+                worst = max(ratios)
                 if worst > 1.0:
+                    k = 5 - ratios[::-1].index(worst)  # the last of equal ratios, like max((r, i))
                     self._raise_stop(
                         f"joint {k + 1} speed {abs(qd_list[k]):.2f} rad/s over its limit "
                         f"{self._qd_max_list[k]:.2f} rad/s"
                     )
         if self._stop:
             applied = RobotCommand.zero()
+            qd_list = [0.0] * 6
         else:
             dt = self._dt_s
             # Joint position limits: never pass a limit.
@@ -227,7 +226,7 @@ class SimulatedChimera(RobotBackend):
             v = min(max(v, -cfg.base_v_max_m_s), cfg.base_v_max_m_s)
             w = min(max(w, -cfg.base_omega_max_rad_s), cfg.base_omega_max_rad_s)
             applied = RobotCommand(qd_rad_s=np.array(qd_list), base_v_m_s=v, base_omega_rad_s=w)
-        self._integrate(applied)
+        self._integrate(applied, qd_list)
         return applied
 
     def stop(self) -> None:
@@ -252,13 +251,12 @@ class SimulatedChimera(RobotBackend):
         self._stop = True
         self._stop_reason = reason
 
-    def _integrate(self, applied: RobotCommand) -> None:
+    def _integrate(self, applied: RobotCommand, qd_list: list[float]) -> None:
+        """One period with ``applied`` held; ``qd_list`` is ``applied.qd_rad_s`` as floats."""
         dt = self._dt_s
         self._qd = applied.qd_rad_s
         # q ← q + q̇ dt on floats (the same IEEE operations as on the arrays, fewer calls).
-        self._q_list = [
-            q + qd * dt for q, qd in zip(self._q_list, applied.qd_rad_s.tolist(), strict=True)
-        ]
+        self._q_list = [q + qd * dt for q, qd in zip(self._q_list, qd_list, strict=True)]
         self._q = np.array(self._q_list)
         v, w = applied.base_v_m_s, applied.base_omega_rad_s
         x, y, th = self._base.tolist()
@@ -278,13 +276,15 @@ class SimulatedChimera(RobotBackend):
         if not self._stop:
             cfg = self.config
             limits = (cfg.elbow_stop, cfg.wrist_stop, cfg.shoulder_stop_m)
-            names = ("elbow (|sin q3|)", "wrist (|sin q5|)", "shoulder (|S| [m])")
-            for name, now, before, lim in zip(names, metrics, self._metrics, limits, strict=True):
-                if now < lim and now < before:
-                    self._raise_stop(f"singularity: {name} = {now:.4f} below {lim}")
-                    self._qd = np.zeros(6)
-                    self._base_twist = np.zeros(2)
-                    break
+            e, wr, sh = metrics
+            if e < limits[0] or wr < limits[1] or sh < limits[2]:  # rare: name the first one
+                names = ("elbow (|sin q3|)", "wrist (|sin q5|)", "shoulder (|S| [m])")
+                for name, now, before, lim in zip(names, metrics, self._metrics, limits, strict=True):
+                    if now < lim and now < before:
+                        self._raise_stop(f"singularity: {name} = {now:.4f} below {lim}")
+                        self._qd = np.zeros(6)
+                        self._base_twist = np.zeros(2)
+                        break
         self._metrics = metrics
         self._sample_sensor()
 
@@ -312,13 +312,13 @@ class SimulatedChimera(RobotBackend):
         x_b, y_b, th = self._base.tolist()
         c, s = math.cos(th), math.sin(th)
         self._p_tcp_world = np.array([x_b + c * ex - s * ey, y_b + s * ex + c * ey, ez])
-        self._R_world_tcp = np.array(  # R_WB · R_BE, R_WB a rotation about z by θ
+        self._R_world_tcp = np.array(  # R_WB · R_BE, R_WB a rotation about z by θ (flat: faster)
             [
-                [c * r00 - s * r10, c * r01 - s * r11, c * r02 - s * r12],
-                [s * r00 + c * r10, s * r01 + c * r11, s * r02 + c * r12],
-                [r20, r21, r22],
+                *(c * r00 - s * r10, c * r01 - s * r11, c * r02 - s * r12),
+                *(s * r00 + c * r10, s * r01 + c * r11, s * r02 + c * r12),
+                *(r20, r21, r22),
             ]
-        )
+        ).reshape(3, 3)
         w_world = np.asarray(
             self.operator.wrench_world(self.t_s, self._p_tcp_world, self._R_world_tcp),
             dtype=float,
