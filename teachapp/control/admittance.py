@@ -16,12 +16,16 @@ orientation in Σ_W while the base turns.
 from __future__ import annotations
 
 import math
+from typing import cast
 
 import eigenpy
 import numpy as np
 from numpy.typing import NDArray
 
 Array = NDArray[np.float64]
+
+_ILL_CONDITIONED_GAIN = 1e8
+"""|q̇|∞ / |ẋ|∞ [rad/s per m/s] above which :func:`joint_rates` asks ``np.linalg.solve``."""
 
 
 def compensation_velocity(
@@ -42,8 +46,11 @@ def joint_rates(
     The plain inverse is an LU factorisation with partial pivoting (Eigen's ``PartialPivLU``
     through eigenpy, which pinocchio already loads; the same algorithm as LAPACK's ``dgesv``
     behind ``np.linalg.solve``, ≈ 4 µs instead of ≈ 20 µs for a 6×6 here, agreeing to
-    rounding). J counts as singular when its factorisation gives a non-finite q̇ for a finite
-    twist (a zero pivot); a non-finite twist passes through, as with ``np.linalg.solve``.
+    rounding). Near a singularity the two round differently: where LAPACK meets an exact zero
+    pivot, Eigen may meet a tiny one and return q̇ ≈ 1e16 ẋ. So whenever Eigen's q̇ is not
+    finite or exceeds :data:`_ILL_CONDITIONED_GAIN` times the twist (only possible for
+    σ_min(J) < 1 / that gain), the step takes ``np.linalg.solve``'s answer instead: the same
+    answer as always, including its verdict on a singular J.
     """
     if use_dls:
         jjt = jac_ee_base @ jac_ee_base.T
@@ -51,7 +58,12 @@ def joint_rates(
         qd: Array = jac_ee_base.T @ np.linalg.solve(jjt, twist_ee_base)
         return qd, False
     qd = eigenpy.PartialPivLU(jac_ee_base).solve(twist_ee_base)
-    # Sums of six floats (cheaper than ndarray.sum): NaN/inf anywhere makes the sum non-finite.
-    if not math.isfinite(sum(qd.tolist())) and math.isfinite(sum(twist_ee_base.tolist())):
-        return np.zeros(6), True
+    qd_list = qd.tolist()
+    gain_limit = _ILL_CONDITIONED_GAIN * max(map(abs, twist_ee_base.tolist()))
+    # The sum is non-finite if any entry is (max() would skip a NaN after the first entry).
+    if not math.isfinite(sum(qd_list)) or max(map(abs, qd_list)) > gain_limit:
+        try:
+            return cast(Array, np.linalg.solve(jac_ee_base, twist_ee_base)), False
+        except np.linalg.LinAlgError:
+            return np.zeros(6), True
     return qd, False
