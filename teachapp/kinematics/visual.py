@@ -151,6 +151,10 @@ def erd_share_dir() -> Path:
         raise ModelError(
             "the example-robot-data distribution is not installed; it provides the UR meshes"
         ) from exc
+    # The usual layout first: reading the distribution's RECORD (1000+ files) costs ≈ 50 ms.
+    usual = Path(str(dist.locate_file(_ERD_SHARE)))
+    if (usual / ERD_UR_PREFIX / "urdf" / "ur10_robot.urdf").is_file():
+        return usual
     for f in dist.files or ():
         if str(f).endswith(f"{ERD_UR_PREFIX}/urdf/ur10_robot.urdf"):
             path = Path(str(dist.locate_file(f)))

@@ -279,7 +279,8 @@ class SimulatedChimera(RobotBackend):
             e, wr, sh = metrics
             if e < limits[0] or wr < limits[1] or sh < limits[2]:  # rare: name the first one
                 names = ("elbow (|sin q3|)", "wrist (|sin q5|)", "shoulder (|S| [m])")
-                for name, now, before, lim in zip(names, metrics, self._metrics, limits, strict=True):
+                before_all = self._metrics
+                for name, now, before, lim in zip(names, metrics, before_all, limits, strict=True):
                     if now < lim and now < before:
                         self._raise_stop(f"singularity: {name} = {now:.4f} below {lim}")
                         self._qd = np.zeros(6)
