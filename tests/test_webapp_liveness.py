@@ -254,7 +254,14 @@ def test_chromium_answers_pings_while_its_page_is_busy(tmp_path: Any) -> None:
     executable = chromium_or_skip()
     from playwright.sync_api import sync_playwright
 
-    ts = start_teach_server(port=0, recordings_dir=tmp_path, token=AccessToken(TOKEN))
+    # The property: pongs do not wait for the page's main thread, blocked here for 1.5 s. A
+    # 250 ms deadline (six times shorter than the block) keeps that test sharp and is not
+    # tripped by the tens of ms a 2-core machine may starve Chromium's network process while
+    # its renderer spins and the control process runs real-time; the 60 ms production
+    # deadline and its release time are tested through the proxy above.
+    ts = start_teach_server(
+        port=0, recordings_dir=tmp_path, token=AccessToken(TOKEN), liveness_deadline_s=0.25
+    )
     proxy = FreezableProxy(ts.server.get_port())
     port = proxy.start()
     pw = sync_playwright().start()
