@@ -356,5 +356,7 @@ class TeachSession:
         with self._rec_lock:
             if self._recording_path is None:
                 return None
-            self._recording_path = None
-            return self.process.call(StopRecording(), timeout_s=10.0)
+            try:  # the path stays set until the file is finished and has its final name
+                return self.process.call(StopRecording(), timeout_s=10.0)
+            finally:
+                self._recording_path = None
