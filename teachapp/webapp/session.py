@@ -31,6 +31,8 @@ from numpy.typing import NDArray
 from teachapp.control.params import ControllerParams, GuardProfileName, load_params
 from teachapp.errors import RecordingError, TeachappError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.live.encoder import LiveEncoder
+from teachapp.live.tap import LiveTap, LiveTransport
 from teachapp.recording.part_file import RECORDING_FAILED
 from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
 from teachapp.robot.backend import RobotBackend
@@ -172,7 +174,7 @@ class TeachSession:
         self.recent_events: deque[EventRecord] = deque(maxlen=200)
         """The last events of the control loop (as they arrived here)."""
         self.process = ControlProcess(
-            spec, on_tick=self._on_tick, on_event=self._on_event, on_waypoint=self.view.log_waypoint
+            spec, on_tick=self._on_tick, on_event=self._on_event, on_waypoint=self._on_waypoint
         )
         self.hand = HandProxy(self.process)
         self._recording_path: Path | None = None
@@ -182,13 +184,33 @@ class TeachSession:
         self._started = False
         self.realtime_priority = ""
         """How the control thread is scheduled (set by :meth:`start`)."""
+        self.live: LiveTap | None = None
+        """The live tap (:mod:`teachapp.live`), made by the first :meth:`add_live_transport`."""
 
     def _on_tick(self, tick: Any, status: TickStatus) -> None:
         self.view.log_tick(tick)
+        if self.live is not None:
+            self.live.log_tick(tick)
+
+    def _on_waypoint(self, waypoint: WaypointRecord) -> None:
+        self.view.log_waypoint(waypoint)
+        if self.live is not None:
+            self.live.log_waypoint(waypoint)
+
+    def add_live_transport(self, transport: LiveTransport) -> None:
+        """Publish the forwarded ticks, the events and the waypoints on ``transport`` too
+        (:class:`teachapp.live.tap.LiveTap`: encoded once, off the receiver thread)."""
+        if self.live is None:
+            tap = LiveTap(LiveEncoder(self.desc, self._params))
+            tap.start()
+            self.live = tap
+        self.live.add_transport(transport)
 
     def _on_event(self, event: EventRecord) -> None:
         self.recent_events.append(event)
         self.view.log_event(event)
+        if self.live is not None:
+            self.live.log_event(event)
         if event.kind == RECORDING_FAILED:  # the control process halted and let go already
             self._recording_path = None  # (no lock: start_recording may hold it, waiting for
             self.recording_failures.append(event)  # this very thread to bring its reply)
@@ -217,6 +239,8 @@ class TeachSession:
             last = self.process.close()
             path = path or last
             self._started = False
+        if self.live is not None:  # after the control process: its last events are in
+            self.live.close()
         return path
 
     @property
