@@ -24,6 +24,10 @@ class RecordingError(TeachappError):
     """A recording cannot be read, written or recovered (corrupt, foreign or truncated file)."""
 
 
+class LiveError(TeachappError):
+    """A live transport cannot start or run (a Zenoh router unreachable, a port taken)."""
+
+
 class RobotError(TeachappError):
     """The robot backend refused a request or is not in a state to accept it."""
 

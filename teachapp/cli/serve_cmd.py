@@ -4,6 +4,7 @@ Example::
 
     teachapp serve --model chimera-ur10 --port 8080 --recordings recordings/
     teachapp serve --params my_params.toml --no-zero-bias
+    teachapp serve --ros2 --zenoh-connect tcp/192.168.1.10:7447   # topics on ROS 2 (docs/ros2.md)
 """
 
 from __future__ import annotations
@@ -46,6 +47,17 @@ def register(app: typer.Typer) -> None:
         robot: str = typer.Option("sim", "--robot", help="sim (default) or ur (a real UR arm)."),
         ur_host: str | None = typer.Option(None, "--ur-host", help="UR controller address."),
         payload_kg: float = typer.Option(0.0, "--payload-kg", help="Payload on the UR [kg]."),
+        ros2: bool = typer.Option(
+            False, "--ros2", help="Publish the live topics on ROS 2 (rmw_zenoh; docs/ros2.md)."
+        ),
+        ros_domain_id: int = typer.Option(
+            0, "--ros-domain-id", envvar="ROS_DOMAIN_ID", help="ROS domain id (with --ros2)."
+        ),
+        zenoh_connect: str | None = typer.Option(
+            None,
+            "--zenoh-connect",
+            help="Zenoh router to join, e.g. tcp/HOST:7447 (rmw_zenohd); default: run one here.",
+        ),
     ) -> None:
         """Start the controller on the simulated robot and the teaching page; prints the URL
         and the control token. Keys on the page: W waypoint, R record, U undo, Space stop,
@@ -59,6 +71,7 @@ def register(app: typer.Typer) -> None:
 
         quiet_handshake_failures()  # a port scan is no traceback in the operator's terminal
         factory, robot_text = _robot(robot, ur_host, payload_kg)
+        ros2_options = _ros2(ros2, ros_domain_id, zenoh_connect, allow_remote)
         run(
             model=model,
             host=host,
@@ -69,7 +82,25 @@ def register(app: typer.Typer) -> None:
             zero_bias=zero_bias,
             backend_factory=factory,
             robot_text=robot_text,
+            ros2=ros2_options,
         )
+
+
+def _ros2(on: bool, domain_id: int, connect: str | None, allow_remote: bool) -> Any:
+    """The :class:`~teachapp.live.zenoh_transport.ZenohOptions` of ``--ros2``, or None."""
+    from teachapp.errors import InvalidInputError
+
+    if not on:
+        if connect is not None:
+            raise InvalidInputError("--zenoh-connect needs --ros2")
+        return None
+    from teachapp.live.zenoh_transport import LOOPBACK_LISTEN, REMOTE_LISTEN, ZenohOptions
+
+    return ZenohOptions(
+        domain_id=domain_id,
+        connect=() if connect is None else (connect,),
+        listen=REMOTE_LISTEN if allow_remote else LOOPBACK_LISTEN,
+    )
 
 
 def _robot(robot: str, ur_host: str | None, payload_kg: float) -> tuple[Any, str | None]:

@@ -20,6 +20,7 @@ Our own types (``teachapp_msgs/msg/ControllerState``, ``Waypoint``, ``WaypointRe
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from functools import cache
 from importlib import resources
 
@@ -63,10 +64,21 @@ def _normalise(type_ref: str, package: str) -> str | None:
     return f"{parts[0]}/msg/{parts[-1]}"
 
 
-def field_types(type_name: str) -> list[str]:
-    """The complex (non-primitive) field types of one type, in field order, as ``pkg/msg/Type``."""
+@dataclass(frozen=True, slots=True)
+class MsgField:
+    """One field of a ``.msg`` definition (constants are not fields)."""
+
+    name: str
+    type_ref: str
+    """The type as written: ``"float64[6]"``, ``"Header"``, ``"string<=10"``, ``"Point[]"``."""
+    nested: str | None
+    """The ``pkg/msg/Type`` of a complex base type, None for a primitive."""
+
+
+def fields_of(type_name: str) -> list[MsgField]:
+    """The fields of one type, in definition order (comments, constants and defaults dropped)."""
     package = type_name.split("/", 1)[0]
-    out: list[str] = []
+    out: list[MsgField] = []
     for raw in own_definition(type_name).splitlines():
         line = raw.split("#", 1)[0].strip()
         if not line:
@@ -74,10 +86,14 @@ def field_types(type_name: str) -> list[str]:
         type_ref, _, rest = line.partition(" ")
         if "=" in rest:  # a constant
             continue
-        resolved = _normalise(type_ref, package)
-        if resolved is not None:
-            out.append(resolved)
+        name = rest.split()[0]
+        out.append(MsgField(name, type_ref, _normalise(type_ref, package)))
     return out
+
+
+def field_types(type_name: str) -> list[str]:
+    """The complex (non-primitive) field types of one type, in field order, as ``pkg/msg/Type``."""
+    return [f.nested for f in fields_of(type_name) if f.nested is not None]
 
 
 @cache

@@ -24,6 +24,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import viser
 
@@ -43,6 +44,9 @@ from teachapp.webapp.session import (
     serve_params,
 )
 from teachapp.webapp.url_token import control_link
+
+if TYPE_CHECKING:
+    from teachapp.live.zenoh_transport import ZenohOptions
 
 FIRST_READING_TIMEOUT_S = 2.0  # [s] longest wait for the first sensor reading (tare at start)
 
@@ -220,9 +224,11 @@ def serve(
     zero_bias: bool = True,
     backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
     robot_text: str | None = None,
+    ros2: ZenohOptions | None = None,
 ) -> None:
     """Run the teaching page until Ctrl-C (``teachapp serve``); ``backend_factory`` and its
-    ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator."""
+    ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator;
+    ``ros2``: publish the live topics on ROS 2 over Zenoh (:mod:`teachapp.live`)."""
     warning = check_host(host, allow_remote=allow_remote)
     if not 0 <= port <= 65535:
         raise InvalidInputError(f"--port must be in 0..65535, got {port}")
@@ -242,6 +248,15 @@ def serve(
     )
     if warning:
         print(warning, flush=True)
+    if ros2 is not None:
+        from teachapp.live.zenoh_transport import ZenohTransport, ros2_text
+
+        try:
+            ts.session.add_live_transport(ZenohTransport(ros2))
+        except BaseException:
+            ts.close()
+            raise
+        print(f"teachapp: {ros2_text(ros2, ts.session.forwarded_rate_hz)}", flush=True)
     if ts.bias_event is not None:
         tared = bias_text(ts.session.bias_sensor)
         print(f"teachapp: force-torque sensor tared: {tared}", flush=True)

@@ -170,7 +170,9 @@ class TeachSession:
             safety=(safety or SafetyConfig()) if supervised else None,
             realtime=realtime,
         )
-        self.view = ViewSink(rate_hz=self.rate_hz / spec.forward_every, decimation=1)
+        self.forwarded_rate_hz = self.rate_hz / spec.forward_every
+        """Rate of the ticks that reach this process (the view, the live tap) [Hz]."""
+        self.view = ViewSink(rate_hz=self.forwarded_rate_hz, decimation=1)
         self.recent_events: deque[EventRecord] = deque(maxlen=200)
         """The last events of the control loop (as they arrived here)."""
         self.process = ControlProcess(
