@@ -9,7 +9,10 @@ deserialiser and the payloads with ``rosbags``, and compares them with the recor
 from __future__ import annotations
 
 import json
+import os
 import socket
+import subprocess
+import sys
 import threading
 import time
 from collections import defaultdict
@@ -320,3 +323,20 @@ def test_the_in_process_router_takes_ros_nodes(tmp_path: Path) -> None:
             peer.close()
     finally:
         transport.close()
+
+
+def test_serve_with_an_unreachable_router_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    """`serve --ros2 --zenoh-connect` to a port nobody listens on: exit 2 and one readable
+    line (no Zenoh source path, no traceback), before the page or the robot start."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    done = subprocess.run(
+        [sys.executable, "-m", "teachapp", "serve", "--port", "0", "--ros2",
+         "--zenoh-connect", endpoint, "--recordings", str(tmp_path)],
+        capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    errors = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(errors) == 1 and errors[0].startswith("teachapp: error: cannot start"), errors
+    assert endpoint in errors[0] and "Traceback" not in done.stderr and ".rs" not in errors[0]
+    assert "starting" in done.stdout and "open http" not in done.stdout

@@ -27,7 +27,10 @@ updates at 30 Hz). Printed:
 - the control-loop timing again with the browser as a separate process (plain headless
   Chromium, no playwright in this process: the set-up of a real user), recording on;
 - a silently lost operator connection → hand released, over 20 simulated network losses, with
-  the healthy ping round trip as its baseline (:mod:`teachapp.bench.silent_loss`).
+  the healthy ping round trip as its baseline (:mod:`teachapp.bench.silent_loss`);
+- first, without a browser: the control loop with a recording, without and with publishing on
+  ROS 2 over Zenoh (``serve --ros2``), the cost of a put, the tap's lag and the delivery time
+  (:mod:`teachapp.bench.ros2`).
 
 The control thread runs real-time (SCHED_FIFO) when the OS allows it
 (:mod:`teachapp.runtime.priority`), in the baseline too.
@@ -223,6 +226,11 @@ def run(quick: bool) -> None:
     from teachapp.webapp.serve import start_teach_server
 
     duration_s = 10.0 if quick else 60.0
+    from teachapp.bench.ros2 import measure, print_ros2
+
+    ros2_s = 5.0 if quick else 20.0
+    print(f"ROS 2 over Zenoh: control loop {ros2_s:.0f} s without, {ros2_s:.0f} s with …")
+    print_ros2(measure(ros2_s), _jitter_line)
     priority = "?"
     n_keys = 10 if quick else 30
     executable = _chromium()

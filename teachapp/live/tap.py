@@ -28,6 +28,7 @@ import collections
 import contextlib
 import logging
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
@@ -141,7 +142,10 @@ class LiveTap:
             raise ValueError("queue_records must be at least 1")
         self._encoder = encoder
         self.channels = tuple(channels)
-        self._queue: collections.deque[tuple[int, object]] = collections.deque(maxlen=queue_records)
+        self._queue: collections.deque[tuple[int, object, float]] = collections.deque(
+            maxlen=queue_records
+        )
+        """(kind, record, perf_counter() when queued) of the records not yet encoded."""
         self._wake = threading.Event()
         self._stop = threading.Event()
         self._lock = threading.Lock()  # transports and latched samples
@@ -153,6 +157,8 @@ class LiveTap:
         """Samples handed to the transports (counted once per sample, not per transport)."""
         self.bad_records = 0
         """Records the encoder refused (a time outside the ROS range, a bad shape)."""
+        self.lag_s: collections.deque[float] = collections.deque(maxlen=4096)
+        """For the last records: queued → encoded and handed to every transport [s]."""
         self._thread: threading.Thread | None = None
         self._closed = False
 
@@ -162,7 +168,7 @@ class LiveTap:
             return
         if len(self._queue) == self._queue.maxlen:
             self.dropped += 1
-        self._queue.append((kind, record))
+        self._queue.append((kind, record, time.perf_counter()))
         self._wake.set()
 
     def log_tick(self, tick: TickRecord) -> None:
@@ -203,11 +209,12 @@ class LiveTap:
         queue = self._queue
         while queue:
             try:
-                kind, record = queue.popleft()
+                kind, record, t_queued = queue.popleft()
             except IndexError:
                 break
             n += 1
             self._handle(kind, record)
+            self.lag_s.append(time.perf_counter() - t_queued)
         return n
 
     def _handle(self, kind: int, record: object) -> None:

@@ -133,7 +133,8 @@ class ZenohTransport:
                 if options.connect
                 else f"a Zenoh router on {', '.join(options.listen)}"
             )
-            raise LiveError(f"cannot start {where}: {exc}") from None
+            reason = str(exc).split(" at /", 1)[0].rstrip(" .!")  # without Zenoh's source path
+            raise LiveError(f"cannot start {where}: {reason}") from None
         self.node = RmwNode(
             options.domain_id,
             str(self.session.info.zid()),

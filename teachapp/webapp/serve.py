@@ -237,26 +237,30 @@ def serve(
     robot = robot_text or f"the simulated {desc.arm.name}"
     print(f"teachapp: starting {robot} under the controller …", flush=True)
     print(f"teachapp: {guard_profile_text(params, profile_from, params_path)}", flush=True)
-    ts = start_teach_server(
-        desc=desc,
-        params=params,
-        host=host,
-        port=port,
-        recordings_dir=recordings_dir,
-        zero_bias=zero_bias,
-        backend_factory=backend_factory,
-    )
-    if warning:
-        print(warning, flush=True)
-    if ros2 is not None:
+    transport = None
+    if ros2 is not None:  # an unreachable router or a taken port stops here, before serving
         from teachapp.live.zenoh_transport import ZenohTransport, ros2_text
 
-        try:
-            ts.session.add_live_transport(ZenohTransport(ros2))
-        except BaseException:
-            ts.close()
-            raise
+        transport = ZenohTransport(ros2)
+    try:
+        ts = start_teach_server(
+            desc=desc,
+            params=params,
+            host=host,
+            port=port,
+            recordings_dir=recordings_dir,
+            zero_bias=zero_bias,
+            backend_factory=backend_factory,
+        )
+    except BaseException:
+        if transport is not None:
+            transport.close()
+        raise
+    if transport is not None and ros2 is not None:
+        ts.session.add_live_transport(transport)
         print(f"teachapp: {ros2_text(ros2, ts.session.forwarded_rate_hz)}", flush=True)
+    if warning:
+        print(warning, flush=True)
     if ts.bias_event is not None:
         tared = bias_text(ts.session.bias_sensor)
         print(f"teachapp: force-torque sensor tared: {tared}", flush=True)
