@@ -29,7 +29,7 @@ import json
 import threading
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import zenoh
@@ -48,8 +48,10 @@ from teachapp.live.tap import LiveChannel, LiveSample
 from teachapp.live.type_hash import type_hash_rihs01
 
 ROUTER_PORT = 7447  # rmw_zenohd's port
-LOOPBACK_LISTEN: tuple[str, ...] = (f"tcp/127.0.0.1:{ROUTER_PORT}",)
-"""Where the in-process router listens by default: this machine only."""
+LOOPBACK_LISTEN: tuple[str, ...] = (f"tcp/127.0.0.1:{ROUTER_PORT}", f"tcp/[::1]:{ROUTER_PORT}")
+"""Where the in-process router listens by default: this machine only, IPv4 and IPv6 (ROS 2
+nodes look for ``tcp/localhost:7447``, which may resolve to either); IPv4 alone where the
+machine has no IPv6 loopback."""
 REMOTE_LISTEN: tuple[str, ...] = (f"tcp/[::]:{ROUTER_PORT}",)
 """Where it listens with ``--allow-remote``: every interface (rmw_zenohd's default)."""
 LATCHED_HEARTBEAT_S = 0.5  # [s] sporadic heartbeat of a latched publisher (rmw_zenoh's)
@@ -93,6 +95,17 @@ class ZenohOptions:
         return config
 
 
+def _open(options: ZenohOptions) -> zenoh.Session:
+    """The session of ``options``; the default loopback router falls back to IPv4 alone when
+    the IPv6 loopback cannot be bound."""
+    try:
+        return zenoh.open(options.session_config())
+    except zenoh.ZError:
+        if options.connect or options.listen != LOOPBACK_LISTEN:
+            raise
+    return zenoh.open(replace(options, listen=LOOPBACK_LISTEN[:1]).session_config())
+
+
 @dataclass(slots=True)
 class _Publisher:
     """One declared channel: its Zenoh publisher, liveliness token, GID and sequence."""
@@ -126,7 +139,7 @@ class ZenohTransport:
         self.options = options
         self._measure = measure
         try:
-            self.session = zenoh.open(options.session_config())
+            self.session = _open(options)
         except zenoh.ZError as exc:
             where = (
                 f"the Zenoh router at {', '.join(options.connect)}"
