@@ -27,6 +27,7 @@ from __future__ import annotations
 import collections
 import contextlib
 import logging
+import struct
 import threading
 import time
 from collections.abc import Sequence
@@ -226,7 +227,7 @@ class LiveTap:
                 samples = enc.event(record)  # type: ignore[arg-type]
             else:
                 samples = enc.waypoint(record)  # type: ignore[arg-type]
-        except (ValueError, TypeError, AttributeError, OverflowError) as exc:
+        except (ValueError, TypeError, AttributeError, OverflowError, struct.error) as exc:
             self.bad_records += 1
             _log.debug("live tap: record skipped: %s", exc)
             return
