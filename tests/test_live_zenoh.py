@@ -128,8 +128,11 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
     started_ns = time.time_ns()
     try:
         session.start()
-        path = session.start_recording("zenoh")
-        time.sleep(1.0)
+        session.start_recording("zenoh")
+        time.sleep(0.4)
+        session.mark_waypoint("live")
+        session.log_event("live_test", "an event of the web side")
+        time.sleep(0.6)
         recording = session.stop_recording()
         assert recording is not None
         time.sleep(0.3)  # the tap's last samples
@@ -140,7 +143,6 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
             s.undeclare()
         observer.close()
         router.close()
-    del path
 
 
 def _recorded(path: Path, topic: str) -> dict[int, bytes]:
@@ -181,6 +183,28 @@ def test_every_topic_is_published(live: Live) -> None:
     """The per-tick topics, /teach/markers and the latched topics all reach their data keys."""
     for topic in ("/tf", "/odom", "/wrench", "/teach/feedback_wrench", "/teach/markers", *LATCHED):
         assert live.collector.get(_key(topic)), f"nothing on {topic}"
+
+
+@pytest.mark.parametrize(
+    ("topic", "schema"),
+    [
+        ("/teach/waypoints", "teachapp_msgs/msg/Waypoint"),
+        ("/teach/events", "rcl_interfaces/msg/Log"),
+    ],
+)
+def test_waypoints_and_events_are_the_recordings_bytes(live: Live, topic: str, schema: str) -> None:
+    """The waypoint marked and the event logged while recording arrive once each, with the
+    bytes the recording holds for them."""
+    recorded = set(_recorded(live.recording, topic).values())
+    samples = [s.payload for s in live.collector.get(_key(topic))]
+    assert samples
+    matched = [p for p in samples if p in recorded]
+    if topic == "/teach/waypoints":
+        assert len(samples) == len(matched) == 1
+        assert STORE.deserialize_cdr(samples[0], schema).label == "live"
+    else:
+        texts = [STORE.deserialize_cdr(p, schema).msg for p in matched]
+        assert texts.count("an event of the web side") == 1
 
 
 def test_attachments(live: Live) -> None:
