@@ -28,6 +28,7 @@ from __future__ import annotations
 import json
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -124,7 +125,7 @@ class ZenohStats:
     """Samples put (a put with congestion control *drop* may still be dropped downstream)."""
     errors: int = 0
     """Puts that raised (a closed session)."""
-    put_s: list[float] = field(default_factory=list)
+    put_s: deque[float] = field(default_factory=lambda: deque(maxlen=100_000))
     """Duration of the last puts [s] (kept only with ``measure=True``: the benchmark)."""
 
 
