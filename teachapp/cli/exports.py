@@ -3,7 +3,10 @@
 ``json`` and ``csv`` are :mod:`teachapp.recording.export`; ``urscript`` is
 :func:`teachapp.program.urscript.export_urscript`; ``viser`` is
 :func:`teachapp.webapp.scene_export.export_viser_scene` (imported only when asked for: it
-needs the web app's dependencies). The recording layer imports neither program nor webapp.
+needs the web app's dependencies); ``trajectory`` is
+:func:`teachapp.datasets.trajectory.export_trajectory` and ``lerobot`` (several recordings,
+one dataset) :func:`teachapp.datasets.lerobot.export_lerobot`. The recording layer imports
+none of them.
 """
 
 from __future__ import annotations
@@ -12,7 +15,9 @@ from pathlib import Path
 
 from teachapp.errors import InvalidInputError
 
-FORMATS: tuple[str, ...] = ("json", "csv", "urscript", "viser")
+FORMATS: tuple[str, ...] = ("json", "csv", "urscript", "viser", "trajectory", "lerobot")
+MULTI_FILE_FORMATS: tuple[str, ...] = ("lerobot",)
+"""The formats that take several recordings (a dataset); the others take one."""
 VISER_SUFFIX = ".viser"
 
 
@@ -25,11 +30,18 @@ def export_recording(
     acceleration_rad_s2: float | None = None,
     speed_rad_s: float | None = None,
     blend_m: float = 0.0,
+    rate_hz: float | None = None,
 ) -> Path:
-    """Write the standing waypoints of ``recording`` in ``fmt``; returns the output path.
-    Never overwrites ``out`` unless ``force``; the URScript options apply to ``urscript`` only."""
-    if fmt not in FORMATS:
+    """Write the standing waypoints of ``recording`` in ``fmt`` (``trajectory``: its dense
+    trajectory); returns the output path. Never overwrites ``out`` unless ``force``; the
+    URScript options apply to ``urscript`` only, ``rate_hz`` to ``trajectory`` only. A dataset
+    (``lerobot``) is :func:`teachapp.datasets.lerobot.export_lerobot`."""
+    if fmt not in FORMATS or fmt in MULTI_FILE_FORMATS:
         raise InvalidInputError(f"unknown export format {fmt!r}; valid: {', '.join(FORMATS)}")
+    if fmt == "trajectory":
+        from teachapp.datasets.trajectory import export_trajectory
+
+        return export_trajectory(recording, out, rate_hz=rate_hz, force=force)
     if fmt == "urscript":
         from teachapp.program.urscript import export_urscript
 

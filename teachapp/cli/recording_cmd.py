@@ -22,7 +22,7 @@ import typer
 
 from teachapp.errors import InvalidInputError
 
-_FORMATS = "json, csv, urscript or viser"
+_FORMATS = "json, csv, urscript, viser, trajectory or lerobot"
 
 
 def _fmt_bytes(n: int) -> str:
@@ -115,12 +115,19 @@ def register(app: typer.Typer) -> None:
 
     @app.command("export")
     def export(
-        file: Path = typer.Argument(..., help="A recording (.mcap)."),
+        files: list[Path] = typer.Argument(
+            ..., help="A recording (.mcap); several for --format lerobot (one episode each)."
+        ),
         fmt: str = typer.Option(..., "--format", "-f", help=f"Output format: {_FORMATS}."),
         out: Path | None = typer.Option(
-            None, "--out", "-o", help="Output file (default: next to the recording)."
+            None,
+            "--out",
+            "-o",
+            help="Output file (default: next to the recording); lerobot: a new folder.",
         ),
-        force: bool = typer.Option(False, "--force", help="Overwrite an existing output file."),
+        force: bool = typer.Option(
+            False, "--force", help="Overwrite an existing output file (never a dataset folder)."
+        ),
         speed: float | None = typer.Option(
             None, "--speed", help="URScript: joint speed v of every movej [rad/s] (default 1.05)."
         ),
@@ -130,26 +137,60 @@ def register(app: typer.Typer) -> None:
         blend: float = typer.Option(
             0.0, "--blend", help="URScript: blend radius r [m] (default 0)."
         ),
+        rate: float | None = typer.Option(
+            None, "--rate", help="trajectory: resample at this rate [Hz] (default: every tick)."
+        ),
+        fps: int = typer.Option(50, "--fps", help="lerobot: frames per second (an integer)."),
+        repo_id: str | None = typer.Option(
+            None, "--repo-id", help="lerobot: the dataset's NAMESPACE/NAME (default local/DIR)."
+        ),
+        include_failed: bool = typer.Option(
+            False, "--include-failed", help="lerobot: keep the episodes labelled failed."
+        ),
     ) -> None:
-        """Export the waypoints of a recording as JSON, CSV, URScript, or a viser scene.
+        """Export a recording: its waypoints (JSON, CSV, URScript, a viser scene), its dense
+        trajectory, or several recordings as one LeRobot dataset.
 
         JSON/CSV: per waypoint index, label, time, joints (actual_q_0..5), TCP pose, base pose.
         URScript: a runnable program, one movej per waypoint, base poses as comments.
+        trajectory: every tick (or --rate HZ) of joints and base; CSV, or parquet for .parquet.
+        lerobot: a LeRobot v3.0 dataset folder, one episode per recording (docs/datasets.md).
 
-        Example: teachapp export recordings/pull.mcap --format urscript --out pull.script
+        Example: teachapp export a.mcap b.mcap --format lerobot --out datasets/pick --fps 50
         """
-        from teachapp.cli.exports import FORMATS, export_recording
+        from teachapp.cli.exports import FORMATS, MULTI_FILE_FORMATS, export_recording
 
         if fmt not in FORMATS:
             raise InvalidInputError(f"unknown --format {fmt!r}; valid: {_FORMATS}")
+        if fmt in MULTI_FILE_FORMATS:
+            from teachapp.datasets.lerobot import export_lerobot
+
+            if out is None:
+                raise InvalidInputError("--format lerobot needs --out DIR (a new folder)")
+            report = export_lerobot(
+                files,
+                out,
+                fps=fps,
+                repo_id=repo_id,
+                include_failed=include_failed,
+                progress=lambda s: typer.echo(s, err=True),
+            )
+            typer.echo(report.summary())
+            return
+        if len(files) != 1:
+            raise InvalidInputError(
+                f"--format {fmt} takes one recording, not {len(files)} "
+                "(only --format lerobot takes several)"
+            )
         target = export_recording(
-            file,
+            files[0],
             fmt,
             out,
             force=force,
             acceleration_rad_s2=acceleration,
             speed_rad_s=speed,
             blend_m=blend,
+            rate_hz=rate,
         )
         typer.echo(f"wrote {target}")
 
