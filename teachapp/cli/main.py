@@ -39,6 +39,8 @@ COMMANDS: dict[str, str] = {
     "info": "recording_cmd",
     "export": "recording_cmd",
     "recover": "recording_cmd",
+    "label": "recording_cmd",
+    "trim": "recording_cmd",
     "replay": "recording_cmd",
     "serve": "serve_cmd",
     "robot-check": "robot_cmd",

@@ -1,8 +1,11 @@
-"""``teachapp info``, ``export``, ``recover`` and ``replay``: working with recordings.
+"""``teachapp info``, ``export``, ``recover``, ``label``, ``trim`` and ``replay``: working with
+recordings.
 
 Example::
 
     teachapp info recordings/pull.mcap
+    teachapp label recordings/pull.mcap --success --task "pull the cart" --note "clean take"
+    teachapp trim recordings/pull.mcap --out recordings/pull-trimmed.mcap
     teachapp export recordings/pull.mcap --format urscript --out pull.script
     teachapp recover recordings/pull.mcap.part
     teachapp replay recordings/pull.mcap --execute --out recordings/pull-replay.mcap
@@ -91,7 +94,7 @@ def _check_output(path: Path, force: bool) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    """Add ``info``, ``export``, ``recover`` and ``replay`` to ``app``."""
+    """Add ``info``, ``export``, ``recover``, ``label``, ``trim`` and ``replay`` to ``app``."""
 
     @app.command("info")
     def info(
@@ -106,12 +109,25 @@ def register(app: typer.Typer) -> None:
         Example: teachapp info recordings/pull.mcap --json
         """
         from teachapp.recording.info import recording_info
+        from teachapp.recording.label import label_path_of, read_label
 
         result = recording_info(file)
+        label = read_label(file)
         if as_json:
-            typer.echo(json.dumps(result.to_json_dict(), indent=2))
+            doc = result.to_json_dict()
+            doc["label"] = None if label is None else label.model_dump()
+            typer.echo(json.dumps(doc, indent=2))
         else:
             _print_info(result, max_events)
+            if label is None:
+                typer.echo("label      - (teachapp label FILE --success|--failure)")
+            else:
+                typer.echo(
+                    f"label      {label.outcome}  task: {label.task or '-'}  "
+                    f"({label_path_of(file).name}, {label.labelled_at_utc})"
+                )
+                if label.note:
+                    typer.echo(f"           note: {_short(label.note)}")
 
     @app.command("export")
     def export(
@@ -221,6 +237,50 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"wrote {target}")
         if rosbag2:
             typer.echo(f"wrote {write_rosbag2_metadata(target)}")
+
+    @app.command("label")
+    def label_cmd(
+        file: Path = typer.Argument(..., help="A recording (.mcap)."),
+        success: bool = typer.Option(False, "--success", help="The demonstration succeeded."),
+        failure: bool = typer.Option(False, "--failure", help="It failed (left out of datasets)."),
+        task: str = typer.Option("", "--task", help="The task text (default: the recording's)."),
+        note: str = typer.Option("", "--note", help="A note."),
+    ) -> None:
+        """Mark a demonstration as a success or a failure, with its task text and a note.
+
+        The label is written beside the recording as NAME.label.json (the recording is never
+        rewritten); labelling again replaces it. `teachapp info` shows it.
+
+        Example: teachapp label recordings/pull.mcap --failure --note "dropped the part"
+        """
+        from teachapp.recording.info import recording_info
+        from teachapp.recording.label import write_label
+
+        if success == failure:
+            raise InvalidInputError("give exactly one of --success and --failure")
+        recording_info(file)  # a teachapp recording, readable: else one line, exit 2
+        typer.echo(f"wrote {write_label(file, success=success, task=task, note=note)}")
+
+    @app.command("trim")
+    def trim_cmd(
+        file: Path = typer.Argument(..., help="A recording (.mcap)."),
+        out: Path = typer.Option(..., "--out", "-o", help="The trimmed copy (a new file)."),
+        start: float | None = typer.Option(
+            None, "--start", help="Keep from this time [s from the start] (default: detected)."
+        ),
+        end: float | None = typer.Option(
+            None, "--end", help="Keep up to this time [s from the start] (default: detected)."
+        ),
+    ) -> None:
+        """Write a copy without the idle time at the start and the end (no force on the hand,
+        no motion), keeping every waypoint and event; --start/--end set the window by hand.
+
+        Example: teachapp trim recordings/pull.mcap --out recordings/pull-trimmed.mcap
+        """
+        from teachapp.recording.trim import trim_recording
+
+        typer.echo(f"trimming {file} …", err=True)
+        typer.echo(trim_recording(file, out, start_s=start, end_s=end).summary())
 
     @app.command("replay")
     def replay(

@@ -22,7 +22,7 @@ from teachapp.errors import InvalidInputError, RecordingError
 from teachapp.recording.paths import SUFFIX
 
 LABEL_SUFFIX = ".label.json"
-LABEL_VERSION = 1
+LABEL_VERSION: Literal[1] = 1
 MAX_TEXT_CHARS = 10_000
 
 
