@@ -354,3 +354,26 @@ def test_leftover_part_is_listed_and_recovered(ts: TeachServer, holder: FakeClie
     assert not part.exists()
     recovered = ts.session.recordings_dir / "crashed.mcap"
     assert len(load_recording(recovered).ticks) == len(load_recording(src).ticks)
+
+
+def test_stopping_a_recording_offers_its_label(ts: TeachServer, holder: FakeClient) -> None:
+    """After R … R the "Label the last recording" panel names the new file with the page's
+    task; Save writes the label beside it (as a click on the button does)."""
+    from viser._gui_handles import GuiEvent
+
+    from teachapp.recording.label import read_label
+
+    ts.app.task.value = "sand the edge"
+    press(ts, "record", holder)
+    wait_ticks(ts, 20)
+    press(ts, "record", holder)
+    ts.app.task.value = ""
+    panel = ts.app.label_panel
+    (final,) = sorted(ts.session.recordings_dir.glob("sand*.mcap"))
+    assert panel.folder.visible is True and panel.recording == final
+    assert panel.task.value == "sand the edge"
+    panel.outcome.value = "Failure"
+    for cb in list(panel.save_button._impl.update_cb):
+        cb(GuiEvent(client=holder, client_id=HOLDER, target=panel.save_button))
+    label = read_label(final)
+    assert label is not None and not label.success and label.task == "sand the edge"

@@ -132,6 +132,8 @@ def trim_recording(
     InvalidInputError if ``out`` (or its ``.part``) exists, is the source, or the window holds
     no tick."""
     source, out = Path(source), Path(out)
+    if out.is_dir():
+        raise InvalidInputError(f"--out {out} is a folder; give the new file's name")
     if not out.name.endswith(SUFFIX):
         out = out.with_name(out.name + SUFFIX)
     if out.resolve() == source.resolve():

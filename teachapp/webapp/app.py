@@ -41,6 +41,7 @@ from teachapp.webapp.gui import (
     StatusPanel,
     legend_markdown,
 )
+from teachapp.webapp.label_panel import LabelPanel
 from teachapp.webapp.liveness import PING_PERIOD_S, PONG_DEADLINE_S, LivenessWatchdog
 from teachapp.webapp.recordings_panel import RecordingsPanel
 from teachapp.webapp.robot_model import view_urdf
@@ -191,6 +192,7 @@ class TeachApp:
                 on_error=self._on_params_error,
                 defaults=serve_default_params(),
             )
+        self.label_panel = LabelPanel(gui, may_act=self._may_act, order=5.5)  # after a stop
         with gui.add_folder("Recordings", order=6):
             self.recordings = RecordingsPanel(
                 self.server,
@@ -401,6 +403,8 @@ class TeachApp:
             else:
                 final = self.session.stop_recording()
                 self.recordings.refresh()
+                if final is not None:
+                    self.label_panel.show_for(final, self.task.value)
                 name = final.name if final is not None else "?"
                 notify(client, "Recording saved", name, "green", 3.0)
         except TeachappError as exc:
