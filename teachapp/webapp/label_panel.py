@@ -44,12 +44,17 @@ class LabelPanel:
         self.folder = gui.add_folder("Label the last recording", order=order)
         with self.folder:
             self.name = gui.add_markdown("")
-            self.outcome = gui.add_dropdown("Outcome", OUTCOMES, initial_value=OUTCOMES[0])
-            self.task = gui.add_text("Task", initial_value="")
-            self.note = gui.add_text("Note", initial_value="")
+            # Any: viser's typing has the value setter read-only (it is not)
+            self.outcome: Any = gui.add_dropdown("Outcome", OUTCOMES, initial_value=OUTCOMES[0])
+            self.task: Any = gui.add_text("Task", initial_value="")
+            self.note: Any = gui.add_text("Note", initial_value="")
             self.save_button = gui.add_button("Save label", icon=viser.Icon.TAG)
             self.status = gui.add_markdown("")
-        self.save_button.on_click(lambda event: self.save(event.client_id, event.client))
+
+        def on_save(event: Any) -> None:
+            self.save(event.client_id, event.client)
+
+        self.save_button.on_click(on_save)
         self.folder.visible = False
 
     def show_for(self, recording: Path, task: str = "") -> None:
