@@ -44,8 +44,9 @@ from teachapp.recording.writer import (
 )
 
 IDLE_FORCE_N = 3.0
-"""[N] an operator force above this is a hand on the robot (the sensor noise of a UR10e's
-wrench is well below 1 N; a deliberate push is tens of N)."""
+"""[N] an operator force above this is a hand on the robot: above the safety layer's default
+force dead band (2 N, ``SafetyConfig.dead_band_force_n``), below which a reading moves
+nothing; a deliberate push is tens of N."""
 IDLE_JOINT_RATE_RAD_S = 0.01
 """[rad/s] a joint faster than this moves (0.6 °/s)."""
 IDLE_BASE_V_M_S = 0.005
