@@ -258,7 +258,8 @@ def register(app: typer.Typer) -> None:
 
         if success == failure:
             raise InvalidInputError("give exactly one of --success and --failure")
-        recording_info(file)  # a teachapp recording, readable: else one line, exit 2
+        if not recording_info(file).complete:  # a teachapp recording: else one line, exit 2
+            raise InvalidInputError(f"{file} is unfinished; run `teachapp recover {file}` first")
         typer.echo(f"wrote {write_label(file, success=success, task=task, note=note)}")
 
     @app.command("trim")
