@@ -14,8 +14,6 @@ from __future__ import annotations
 import json
 import math
 import shutil
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -74,20 +72,20 @@ def _smooth_state(t_s: float) -> np.ndarray:
 def recordings(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
     d = tmp_path_factory.mktemp("lerobot")
     rng = np.random.default_rng(3)
-    jitter_t = 5_000_000_000 + np.cumsum(rng.integers(1_500_000, 2_600_000, size=1200))
+    jitter_t = 5_000_000_000 + np.cumsum(rng.integers(1_500_000, 2_600_000, size=1100))
     return {
         "pick": _record(
-            d / "pick.mcap", [synthetic_tick(i, t0_ns=10**9) for i in range(1500)], task="pick"
+            d / "pick.mcap", [synthetic_tick(i, t0_ns=10**9) for i in range(1001)], task="pick"
         ),
         "place": _record(
             d / "place.mcap",
-            [synthetic_tick(i, t0_ns=7 * 10**9) for i in range(1001)],
+            [synthetic_tick(i, t0_ns=7 * 10**9) for i in range(1101)],
             task="place",
         ),
         "jitter": _record(d / "jitter.mcap", [_smooth_tick(int(t)) for t in jitter_t], task=""),
-        "failed": _record(d / "failed.mcap", [synthetic_tick(i) for i in range(600)], task="pick"),
+        "failed": _record(d / "failed.mcap", [synthetic_tick(i) for i in range(100)], task="pick"),
         "ur5": _record(
-            d / "ur5.mcap", [synthetic_tick(i) for i in range(600)], task="pick", model="ur5"
+            d / "ur5.mcap", [synthetic_tick(i) for i in range(100)], task="pick", model="ur5"
         ),
     }
 
@@ -106,22 +104,31 @@ def _info(root: Path) -> dict:
     return json.loads((root / "meta" / "info.json").read_text())
 
 
-def _doctor(root: Path) -> subprocess.CompletedProcess[str]:
-    exe = Path(sys.executable).with_name("lerobot-doctor")
-    return subprocess.run(
-        [str(exe), str(root), "--ci"], capture_output=True, text=True, timeout=120
-    )
+def _doctor(root: Path, capsys: pytest.CaptureFixture[str]) -> tuple[int, str, str]:
+    """``lerobot-doctor ROOT --ci``: its console script's own entry point, in this process
+    (one import of the checker for both runs); (exit code, stdout, stderr)."""
+    from lerobot_doctor.cli import main as doctor
+
+    capsys.readouterr()
+    try:
+        doctor([str(root), "--ci"])
+        code = 0
+    except SystemExit as exc:
+        code = int(exc.code or 0)
+    out, err = capsys.readouterr()
+    return code, out, err
 
 
 # ----------------------------------------------------------------- 1. lerobot-doctor
 
 
 def test_lerobot_doctor_ci_passes_the_dataset_and_fails_a_broken_copy(
-    dataset: Path, tmp_path: Path
+    dataset: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    done = _doctor(dataset)
-    assert done.returncode == 0, done.stderr + done.stdout[-2000:]
-    report = json.loads(done.stdout)
+    code, out, err = _doctor(dataset, capsys)
+    assert code == 0, err + out[-2000:]
+    assert "0 fail" in err  # its summary line
+    report = json.loads(out)
     assert report["format_version"] == "v3" and report["summary"]["FAIL"] == 0
     severity = {c["name"]: c["severity"] for c in report["checks"]}
     # the format checks pass outright; the synthetic data's constant columns (a stuck sensor,
@@ -141,7 +148,8 @@ def test_lerobot_doctor_ci_passes_the_dataset_and_fails_a_broken_copy(
     info = _info(broken)
     info["total_frames"] += 7
     (broken / "meta" / "info.json").write_text(json.dumps(info))
-    assert _doctor(broken).returncode == 1
+    code, _, err = _doctor(broken, capsys)
+    assert code == 1 and "1 fail" in err, err
 
 
 # ----------------------------------------------------------------- 2. lerobot's rules
@@ -271,7 +279,7 @@ def test_jittered_ticks_are_interpolated_to_the_frame_times(
     t0_s = load_recording(recordings["jitter"]).ticks[0].t_ns * 1e-9
     table = pq.read_table(dataset / "data/chunk-000/file-000.parquet").to_pydict()
     sel = [i for i, e in enumerate(table["episode_index"]) if e == 2]
-    assert len(sel) > 100
+    assert len(sel) > 100  # ≥ 100 frames: lerobot-doctor warns below (chunk 100)
     for k in (0, 7, len(sel) // 2, len(sel) - 1):
         got = np.array(table["observation.state"][sel[k]])
         assert np.allclose(got, _smooth_state(t0_s + k / FPS), rtol=1e-6, atol=2e-5), k

@@ -367,7 +367,10 @@ def _card(repo_id: str, episodes: Sequence[Episode], fps: int, robot_type: str) 
     ]
     for i, ep in enumerate(episodes):
         label = "unlabelled" if ep.label is None else ep.label.outcome
-        lines.append(f"| {i} | {ep.recording.name} | {ep.task} | {label} |")
+        cells = (str(i), ep.recording.name, ep.task, label)
+        lines.append(
+            "| " + " | ".join(" ".join(c.split()).replace("|", "\\|") for c in cells) + " |"
+        )
     return "\n".join(lines) + "\n"
 
 
