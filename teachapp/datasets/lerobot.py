@@ -397,7 +397,7 @@ def export_lerobot(
             f"--fps must be a whole number of frames per second in 1…1000, not {fps}"
         )
     if repo_id is None:
-        repo_id = f"local/{re.sub(r'[^A-Za-z0-9._-]', '_', out.name) or 'teachapp'}"
+        repo_id = f"local/{re.sub(r'[^A-Za-z0-9._-]', '_', out.name).strip('._-') or 'teachapp'}"
     if not REPO_ID.match(repo_id):
         raise InvalidInputError(
             f"--repo-id must be NAMESPACE/NAME (letters, digits, '.', '_', '-'), not {repo_id!r}"
@@ -413,6 +413,11 @@ def export_lerobot(
     robot: tuple[str, Path] | None = None
     robot_type = ""
     for path in recordings:
+        label = read_label(Path(path))
+        if label is not None and not label.success and not include_failed:
+            skipped.append(Path(path))
+            say(f"{path}: labelled failed, left out (--include-failed keeps it)")
+            continue
         say(f"reading {path} …")
         rec = load_recording(Path(path))
         key = _robot_key(rec)
@@ -424,12 +429,7 @@ def export_lerobot(
                 f"{rec.path} was recorded with another robot than {robot[1]}; "
                 "one dataset holds one robot"
             )
-        label = read_label(rec.path)
         episode = episode_from_recording(rec, fps, label)
-        if label is not None and not label.success and not include_failed:
-            skipped.append(rec.path)
-            say("  labelled failed: left out (--include-failed keeps it)")
-            continue
         episodes.append(episode)
         say(f"  episode {len(episodes) - 1}: {episode.length} frames, task {episode.task!r}")
     if not episodes:
