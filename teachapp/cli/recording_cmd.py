@@ -1,8 +1,11 @@
-"""``teachapp info``, ``export``, ``recover`` and ``replay``: working with recordings.
+"""``teachapp info``, ``export``, ``recover``, ``label``, ``trim`` and ``replay``: working with
+recordings.
 
 Example::
 
     teachapp info recordings/pull.mcap
+    teachapp label recordings/pull.mcap --success --task "pull the cart" --note "clean take"
+    teachapp trim recordings/pull.mcap --out recordings/pull-trimmed.mcap
     teachapp export recordings/pull.mcap --format urscript --out pull.script
     teachapp recover recordings/pull.mcap.part
     teachapp replay recordings/pull.mcap --execute --out recordings/pull-replay.mcap
@@ -22,7 +25,7 @@ import typer
 
 from teachapp.errors import InvalidInputError
 
-_FORMATS = "json, csv, urscript or viser"
+_FORMATS = "json, csv, urscript, viser, trajectory or lerobot"
 
 
 def _fmt_bytes(n: int) -> str:
@@ -91,7 +94,7 @@ def _check_output(path: Path, force: bool) -> None:
 
 
 def register(app: typer.Typer) -> None:
-    """Add ``info``, ``export``, ``recover`` and ``replay`` to ``app``."""
+    """Add ``info``, ``export``, ``recover``, ``label``, ``trim`` and ``replay`` to ``app``."""
 
     @app.command("info")
     def info(
@@ -106,21 +109,41 @@ def register(app: typer.Typer) -> None:
         Example: teachapp info recordings/pull.mcap --json
         """
         from teachapp.recording.info import recording_info
+        from teachapp.recording.label import label_path_of, read_label
 
         result = recording_info(file)
+        label = read_label(file)
         if as_json:
-            typer.echo(json.dumps(result.to_json_dict(), indent=2))
+            doc = result.to_json_dict()
+            doc["label"] = None if label is None else label.model_dump()
+            typer.echo(json.dumps(doc, indent=2))
         else:
             _print_info(result, max_events)
+            if label is None:
+                typer.echo("label      - (teachapp label FILE --success|--failure)")
+            else:
+                typer.echo(
+                    f"label      {label.outcome}  task: {label.task or '-'}  "
+                    f"({label_path_of(file).name}, {label.labelled_at_utc})"
+                )
+                if label.note:
+                    typer.echo(f"           note: {_short(label.note)}")
 
     @app.command("export")
     def export(
-        file: Path = typer.Argument(..., help="A recording (.mcap)."),
+        files: list[Path] = typer.Argument(
+            ..., help="A recording (.mcap); several for --format lerobot (one episode each)."
+        ),
         fmt: str = typer.Option(..., "--format", "-f", help=f"Output format: {_FORMATS}."),
         out: Path | None = typer.Option(
-            None, "--out", "-o", help="Output file (default: next to the recording)."
+            None,
+            "--out",
+            "-o",
+            help="Output file (default: next to the recording); lerobot: a new folder.",
         ),
-        force: bool = typer.Option(False, "--force", help="Overwrite an existing output file."),
+        force: bool = typer.Option(
+            False, "--force", help="Overwrite an existing output file (never a dataset folder)."
+        ),
         speed: float | None = typer.Option(
             None, "--speed", help="URScript: joint speed v of every movej [rad/s] (default 1.05)."
         ),
@@ -130,26 +153,60 @@ def register(app: typer.Typer) -> None:
         blend: float = typer.Option(
             0.0, "--blend", help="URScript: blend radius r [m] (default 0)."
         ),
+        rate: float | None = typer.Option(
+            None, "--rate", help="trajectory: resample at this rate [Hz] (default: every tick)."
+        ),
+        fps: int = typer.Option(50, "--fps", help="lerobot: frames per second (an integer)."),
+        repo_id: str | None = typer.Option(
+            None, "--repo-id", help="lerobot: the dataset's NAMESPACE/NAME (default local/DIR)."
+        ),
+        include_failed: bool = typer.Option(
+            False, "--include-failed", help="lerobot: keep the episodes labelled failed."
+        ),
     ) -> None:
-        """Export the waypoints of a recording as JSON, CSV, URScript, or a viser scene.
+        """Export a recording: its waypoints (JSON, CSV, URScript, a viser scene), its dense
+        trajectory, or several recordings as one LeRobot dataset.
 
         JSON/CSV: per waypoint index, label, time, joints (actual_q_0..5), TCP pose, base pose.
         URScript: a runnable program, one movej per waypoint, base poses as comments.
+        trajectory: every tick (or --rate HZ) of joints and base; CSV, or parquet for .parquet.
+        lerobot: a LeRobot v3.0 dataset folder, one episode per recording (docs/datasets.md).
 
-        Example: teachapp export recordings/pull.mcap --format urscript --out pull.script
+        Example: teachapp export a.mcap b.mcap --format lerobot --out datasets/pick --fps 50
         """
-        from teachapp.cli.exports import FORMATS, export_recording
+        from teachapp.cli.exports import FORMATS, MULTI_FILE_FORMATS, export_recording
 
         if fmt not in FORMATS:
             raise InvalidInputError(f"unknown --format {fmt!r}; valid: {_FORMATS}")
+        if fmt in MULTI_FILE_FORMATS:
+            from teachapp.datasets.lerobot import export_lerobot
+
+            if out is None:
+                raise InvalidInputError("--format lerobot needs --out DIR (a new folder)")
+            report = export_lerobot(
+                files,
+                out,
+                fps=fps,
+                repo_id=repo_id,
+                include_failed=include_failed,
+                progress=lambda s: typer.echo(s, err=True),
+            )
+            typer.echo(report.summary())
+            return
+        if len(files) != 1:
+            raise InvalidInputError(
+                f"--format {fmt} takes one recording, not {len(files)} "
+                "(only --format lerobot takes several)"
+            )
         target = export_recording(
-            file,
+            files[0],
             fmt,
             out,
             force=force,
             acceleration_rad_s2=acceleration,
             speed_rad_s=speed,
             blend_m=blend,
+            rate_hz=rate,
         )
         typer.echo(f"wrote {target}")
 
@@ -180,6 +237,51 @@ def register(app: typer.Typer) -> None:
         typer.echo(f"wrote {target}")
         if rosbag2:
             typer.echo(f"wrote {write_rosbag2_metadata(target)}")
+
+    @app.command("label")
+    def label_cmd(
+        file: Path = typer.Argument(..., help="A recording (.mcap)."),
+        success: bool = typer.Option(False, "--success", help="The demonstration succeeded."),
+        failure: bool = typer.Option(False, "--failure", help="It failed (left out of datasets)."),
+        task: str = typer.Option("", "--task", help="The task text (default: the recording's)."),
+        note: str = typer.Option("", "--note", help="A note."),
+    ) -> None:
+        """Mark a demonstration as a success or a failure, with its task text and a note.
+
+        The label is written beside the recording as NAME.label.json (the recording is never
+        rewritten); labelling again replaces it. `teachapp info` shows it.
+
+        Example: teachapp label recordings/pull.mcap --failure --note "dropped the part"
+        """
+        from teachapp.recording.info import recording_info
+        from teachapp.recording.label import write_label
+
+        if success == failure:
+            raise InvalidInputError("give exactly one of --success and --failure")
+        if not recording_info(file).complete:  # a teachapp recording: else one line, exit 2
+            raise InvalidInputError(f"{file} is unfinished; run `teachapp recover {file}` first")
+        typer.echo(f"wrote {write_label(file, success=success, task=task, note=note)}")
+
+    @app.command("trim")
+    def trim_cmd(
+        file: Path = typer.Argument(..., help="A recording (.mcap)."),
+        out: Path = typer.Option(..., "--out", "-o", help="The trimmed copy (a new file)."),
+        start: float | None = typer.Option(
+            None, "--start", help="Keep from this time [s from the start] (default: detected)."
+        ),
+        end: float | None = typer.Option(
+            None, "--end", help="Keep up to this time [s from the start] (default: detected)."
+        ),
+    ) -> None:
+        """Write a copy without the idle time at the start and the end (no force on the hand,
+        no motion), keeping every waypoint and event; --start/--end set the window by hand.
+
+        Example: teachapp trim recordings/pull.mcap --out recordings/pull-trimmed.mcap
+        """
+        from teachapp.recording.trim import trim_recording
+
+        typer.echo(f"trimming {file} …", err=True)
+        typer.echo(trim_recording(file, out, start_s=start, end_s=end).summary())
 
     @app.command("replay")
     def replay(
