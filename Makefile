@@ -6,14 +6,26 @@ PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+NODE_STAMP := node_modules/.installed
 
-.PHONY: run test lint typecheck layers pytest bench browser-deps clean
+.PHONY: run test lint typecheck layers pytest bench browser-deps node-deps clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
 	$(BIN)/python -m pip install --quiet -e '.[dev]'
 	@touch $(STAMP)
+
+# Foxglove's decoder for the node test (tests/node/): package.json + package-lock.json, `npm ci`.
+# Without npm the node test skips locally (and fails under CI=true).
+$(NODE_STAMP): package.json package-lock.json
+	@if command -v npm >/dev/null 2>&1; then \
+	  npm ci --no-audit --no-fund --loglevel=error && touch $(NODE_STAMP); \
+	else \
+	  echo "npm missing: the Foxglove decoder test will skip. Install node >= 20 and npm."; \
+	fi
+
+node-deps: $(NODE_STAMP)
 
 run: $(STAMP)
 	$(BIN)/teachapp serve
@@ -42,7 +54,7 @@ typecheck: $(STAMP)
 layers: $(STAMP)
 	$(BIN)/lint-imports
 
-pytest: $(STAMP) browser-deps
+pytest: $(STAMP) browser-deps $(NODE_STAMP)
 	$(BIN)/python -m pytest -q
 
 test: lint typecheck layers pytest
@@ -51,4 +63,4 @@ bench: $(STAMP)
 	$(BIN)/teachapp bench all
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache
+	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache node_modules
