@@ -166,6 +166,8 @@ def test_commands_on_corrupt_files(
         ["simulate", "elbow", "--params", "/nonexistent.toml"],
         ["simulate", "elbow", "--model", "ur99"],
         ["serve", "--port", "eighty"],
+        ["serve", "--foxglove", "eighty"],
+        ["serve", "--foxglove", "70000"],
         ["replay", "/nonexistent.mcap", "--port", "-1"],
         ["bench", "kinematics", "--quick", "extra"],
         ["no-such-command"],

@@ -25,6 +25,7 @@ from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 from websockets.sync.client import ClientConnection, connect
 
+from teachapp.errors import InvalidInputError, LiveError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.kinematics.visual import resolve_mesh_filename
 from teachapp.live.foxglove_transport import FoxgloveOptions, FoxgloveTransport, mesh_assets
@@ -307,3 +308,35 @@ def test_clients_are_read_only(live: Live) -> None:
     client.ws.send(b"\x01" + struct.pack("<I", 1) + b'{"q": [9, 9, 9, 9, 9, 9]}')
     time.sleep(0.3)
     assert live.transport.stats.client_writes_refused == 0
+
+
+def test_a_taken_port_is_a_live_error() -> None:
+    """A second server on the port of a running one: LiveError naming the port (serve turns it
+    into exit code 2 and one line), not the SDK's RuntimeError."""
+    first = FoxgloveTransport(FoxgloveOptions(port=0))
+    try:
+        with pytest.raises(LiveError, match=str(first.port)):
+            FoxgloveTransport(FoxgloveOptions(port=first.port))
+    finally:
+        first.close()
+
+
+def test_options_listen_on_loopback_unless_remote_is_allowed() -> None:
+    """--foxglove binds 127.0.0.1; with --allow-remote every interface; a port outside
+    0..65535 is bad input."""
+    assert FoxgloveOptions.for_serve(8765, allow_remote=False).host == "127.0.0.1"
+    assert FoxgloveOptions.for_serve(8765, allow_remote=False).loopback
+    assert not FoxgloveOptions.for_serve(8765, allow_remote=True).loopback
+    with pytest.raises(InvalidInputError):
+        FoxgloveOptions(port=65536)
+
+
+def test_mesh_assets_are_the_meshes_the_description_names() -> None:
+    """Only <mesh filename> URIs of the URDF that resolve to files; none for a URDF without
+    meshes or text that is no XML."""
+    urdf = robot_urdf_for(RobotDescription())[0]
+    assets = mesh_assets(urdf)
+    assert assets and all(uri.startswith("package://") and uri in urdf for uri in assets)
+    assert all(p.is_file() and p.suffix == ".dae" for p in assets.values())
+    assert mesh_assets('<robot name="r"><link name="a"/></robot>') == {}
+    assert mesh_assets("not xml <") == {}

@@ -27,7 +27,10 @@ updates at 30 Hz). Printed:
 - the control-loop timing again with the browser as a separate process (plain headless
   Chromium, no playwright in this process: the set-up of a real user), recording on;
 - a silently lost operator connection → hand released, over 20 simulated network losses, with
-  the healthy ping round trip as its baseline (:mod:`teachapp.bench.silent_loss`).
+  the healthy ping round trip as its baseline (:mod:`teachapp.bench.silent_loss`);
+- the control-loop timing with the Foxglove server (``serve --foxglove``) off and on in the same
+  run, one client reading every topic, and the cost of publishing
+  (:mod:`teachapp.bench.foxglove_cost`; measured first, also without Chromium).
 
 The control thread runs real-time (SCHED_FIFO) when the OS allows it
 (:mod:`teachapp.runtime.priority`), in the baseline too.
@@ -219,12 +222,17 @@ def run(quick: bool) -> None:
     """Measure and print (module docstring)."""
     import psutil
 
+    from teachapp.bench.foxglove_cost import measure_foxglove_cost, print_foxglove_cost
     from teachapp.safety.access import AccessToken
     from teachapp.webapp.serve import start_teach_server
 
     duration_s = 10.0 if quick else 60.0
     priority = "?"
     n_keys = 10 if quick else 30
+    fox_s = min(duration_s, 10.0)
+    print(f"Foxglove server off, then on, {fox_s:.0f} s each (hand moving) …", flush=True)
+    fox_off, fox_on = measure_foxglove_cost(fox_s)
+    print_foxglove_cost(fox_off, fox_on, _jitter_line)
     executable = _chromium()
     try:
         from playwright.sync_api import sync_playwright

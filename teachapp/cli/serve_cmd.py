@@ -5,6 +5,7 @@ Example::
     teachapp serve --model chimera-ur10 --port 8080 --recordings recordings/
     teachapp serve --params my_params.toml --no-zero-bias
     teachapp serve --ros2 --zenoh-connect tcp/192.168.1.10:7447   # topics on ROS 2 (docs/ros2.md)
+    teachapp serve --foxglove    # live in the Foxglove app: ws://127.0.0.1:8765 (docs/foxglove.md)
 """
 
 from __future__ import annotations
@@ -58,6 +59,15 @@ def register(app: typer.Typer) -> None:
             "--zenoh-connect",
             help="Zenoh router to join, e.g. tcp/HOST:7447 (rmw_zenohd); default: run one here.",
         ),
+        foxglove: int | None = typer.Option(
+            None,
+            "--foxglove",
+            is_flag=False,
+            flag_value=8765,
+            metavar="[PORT]",
+            help="Publish the live topics to the Foxglove app on this port (8765 if none given; "
+            "loopback unless --allow-remote; docs/foxglove.md).",
+        ),
     ) -> None:
         """Start the controller on the simulated robot and the teaching page; prints the URL
         and the control token. Keys on the page: W waypoint, R record, U undo, Space stop,
@@ -72,6 +82,7 @@ def register(app: typer.Typer) -> None:
         quiet_handshake_failures()  # a port scan is no traceback in the operator's terminal
         factory, robot_text = _robot(robot, ur_host, payload_kg)
         ros2_options = _ros2(ros2, ros_domain_id, zenoh_connect, allow_remote)
+        foxglove_options = _foxglove(foxglove, allow_remote)
         run(
             model=model,
             host=host,
@@ -83,7 +94,18 @@ def register(app: typer.Typer) -> None:
             backend_factory=factory,
             robot_text=robot_text,
             ros2=ros2_options,
+            foxglove=foxglove_options,
         )
+
+
+def _foxglove(port: int | None, allow_remote: bool) -> Any:
+    """The :class:`~teachapp.live.foxglove_transport.FoxgloveOptions` of ``--foxglove``, or
+    None."""
+    if port is None:
+        return None
+    from teachapp.live.foxglove_transport import FoxgloveOptions
+
+    return FoxgloveOptions.for_serve(port, allow_remote=allow_remote)
 
 
 def _ros2(on: bool, domain_id: int, connect: str | None, allow_remote: bool) -> Any:

@@ -31,10 +31,10 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
 
 import foxglove
 from foxglove import Channel, Context, Schema
+from foxglove.websocket import ChannelView, Client, ClientChannel, ServerListener
 
 from teachapp.errors import InvalidInputError, LiveError
 from teachapp.kinematics.visual import resolve_mesh_filename
@@ -245,26 +245,24 @@ class FoxgloveTransport:
         return data
 
 
-class _Listener:
+class _Listener(ServerListener):
     """The SDK's ``ServerListener``: subscriptions go to the transport; any client write is
-    counted and ignored (the server advertises no capability for it)."""
+    counted and ignored (the server advertises no capability for it). The other callbacks keep
+    the protocol's defaults (nothing)."""
 
     def __init__(self, transport: FoxgloveTransport) -> None:
         self._transport = transport
 
-    def on_subscribe(self, client: Any, channel: Any) -> None:
+    def on_subscribe(self, client: Client, channel: ChannelView) -> None:
         self._transport._on_subscribe(int(client.id), int(channel.id))
 
-    def on_unsubscribe(self, client: Any, channel: Any) -> None:
+    def on_unsubscribe(self, client: Client, channel: ChannelView) -> None:
         return None
 
-    def on_client_advertise(self, client: Any, channel: Any) -> None:
+    def on_client_advertise(self, client: Client, channel: ClientChannel) -> None:
         self._transport.stats.client_writes_refused += 1
 
-    def on_client_unadvertise(self, client: Any, client_channel_id: int) -> None:
-        return None
-
-    def on_message_data(self, client: Any, client_channel_id: int, data: bytes) -> None:
+    def on_message_data(self, client: Client, client_channel_id: int, data: bytes) -> None:
         self._transport.stats.client_writes_refused += 1
 
 

@@ -46,6 +46,7 @@ from teachapp.webapp.session import (
 from teachapp.webapp.url_token import control_link
 
 if TYPE_CHECKING:
+    from teachapp.live.foxglove_transport import FoxgloveOptions
     from teachapp.live.zenoh_transport import ZenohOptions
 
 FIRST_READING_TIMEOUT_S = 2.0  # [s] longest wait for the first sensor reading (tare at start)
@@ -225,10 +226,12 @@ def serve(
     backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
     robot_text: str | None = None,
     ros2: ZenohOptions | None = None,
+    foxglove: FoxgloveOptions | None = None,
 ) -> None:
     """Run the teaching page until Ctrl-C (``teachapp serve``); ``backend_factory`` and its
     ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator;
-    ``ros2``: publish the live topics on ROS 2 over Zenoh (:mod:`teachapp.live`)."""
+    ``ros2``: publish the live topics on ROS 2 over Zenoh, ``foxglove``: to the Foxglove app
+    (:mod:`teachapp.live`)."""
     warning = check_host(host, allow_remote=allow_remote)
     if not 0 <= port <= 65535:
         raise InvalidInputError(f"--port must be in 0..65535, got {port}")
@@ -257,6 +260,16 @@ def serve(
             ts.close()
             raise
         print(f"teachapp: {ros2_text(ros2, ts.session.forwarded_rate_hz)}", flush=True)
+    if foxglove is not None:
+        from teachapp.live.foxglove_transport import FoxgloveTransport, foxglove_text
+
+        try:
+            fox = FoxgloveTransport(foxglove)
+            ts.session.add_live_transport(fox)
+        except BaseException:
+            ts.close()
+            raise
+        print(f"teachapp: {foxglove_text(fox, ts.session.forwarded_rate_hz)}", flush=True)
     if ts.bias_event is not None:
         tared = bias_text(ts.session.bias_sensor)
         print(f"teachapp: force-torque sensor tared: {tared}", flush=True)
