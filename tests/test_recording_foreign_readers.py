@@ -117,3 +117,16 @@ def test_pymcap_doctor_command_line_agrees(recordings: dict[str, Path]) -> None:
     assert "AttachmentIndex" in findings[0]["message"]
     assert all(is_allowed(path, x["code"], x["severity"], x["offset"]) for x in findings)
     assert code == 1  # the command counts the false positive as an error
+
+
+def test_foxglove_decoder_refuses_a_damaged_recording(
+    recordings: dict[str, Path], tmp_path: Path
+) -> None:
+    """One flipped byte inside a chunk of a copy: Foxglove's reader fails its CRC check and the
+    decoder script says so (the comparison above can fail)."""
+    source = recordings["withdrawn"].read_bytes()
+    at = len(source) // 3  # inside the data section's chunks
+    damaged = tmp_path / "damaged.mcap"
+    damaged.write_bytes(source[:at] + bytes([source[at] ^ 0xFF]) + source[at + 1 :])
+    with pytest.raises(AssertionError, match="Foxglove's decoder failed"):
+        foxglove_decode([damaged])
