@@ -50,27 +50,42 @@ def _missing(why: str) -> None:
     pytest.skip(why)
 
 
-def foxglove_decode(paths: Sequence[Path]) -> dict[str, Any]:
-    """What Foxglove's decode path reads from each recording: path → the JSON object of
-    ``decode_recordings.mjs`` (per-topic counts, joint positions, modes, waypoints, events …).
-    Fails the test with the decoder's own lines if any message fails to decode."""
+def start_foxglove_decode(paths: Sequence[Path]) -> subprocess.Popen[str]:
+    """Start Foxglove's decode path on ``paths`` (node, in the background: the caller may do
+    other work meanwhile); :func:`finish_foxglove_decode` collects it. Skips without node or
+    the packages (fails under ``CI=true``)."""
     node = shutil.which("node")
     if node is None:
         _missing("node is not installed (node >= 20 runs Foxglove's decoder)")
     if not (REPO / "node_modules" / "@mcap" / "core").is_dir():
         _missing("node packages missing: run `npm ci` at the top of the repository")
     assert node is not None
-    proc = subprocess.run(
+    return subprocess.Popen(
         [node, str(DECODER), *map(str, paths)],
-        capture_output=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
         text=True,
-        timeout=300,
         cwd=REPO,
-        check=False,
     )
-    assert proc.returncode == 0, f"Foxglove's decoder failed:\n{proc.stderr}"
-    result: dict[str, Any] = json.loads(proc.stdout)
+
+
+def finish_foxglove_decode(proc: subprocess.Popen[str]) -> dict[str, Any]:
+    """What Foxglove's decode path read from each recording: path → the JSON object of
+    ``decode_recordings.mjs`` (per-topic counts, joint positions, modes, waypoints, events …).
+    Fails the test with the decoder's own lines if any message failed to decode."""
+    try:
+        stdout, stderr = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 0, f"Foxglove's decoder failed:\n{stderr}"
+    result: dict[str, Any] = json.loads(stdout)
     return result
+
+
+def foxglove_decode(paths: Sequence[Path]) -> dict[str, Any]:
+    """:func:`start_foxglove_decode` and :func:`finish_foxglove_decode` in one call."""
+    return finish_foxglove_decode(start_foxglove_decode(paths))
 
 
 def _summary_offset_is_empty(path: Path, offset: int) -> bool:

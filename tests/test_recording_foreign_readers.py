@@ -5,11 +5,19 @@ but its one documented false positive (tests/foreign_readers.py)."""
 
 from __future__ import annotations
 
+import subprocess
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
-from foreign_readers import doctor_cli, doctor_findings, foxglove_decode
+from foreign_readers import (
+    doctor_cli,
+    doctor_findings,
+    finish_foxglove_decode,
+    foxglove_decode,
+    start_foxglove_decode,
+)
 
 from teachapp.cli.main import main
 from teachapp.control.params import ControllerParams
@@ -51,18 +59,58 @@ def recordings(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
 
 
 @pytest.fixture(scope="module")
+def foxglove_run(recordings: dict[str, Path]) -> Iterator[subprocess.Popen[str]]:
+    """Foxglove's decoder on every recording, started now, in the background (the doctor tests
+    run meanwhile); collected by the decode test."""
+    proc = start_foxglove_decode(list(recordings.values()))
+    yield proc
+    if proc.poll() is None:
+        proc.kill()
+        proc.wait()
+
+
+@pytest.fixture(scope="module")
 def loaded(recordings: dict[str, Path]) -> dict[str, LoadedRecording]:
     return {name: load_recording(path) for name, path in recordings.items()}
 
 
+@pytest.mark.usefixtures("foxglove_run")  # node decodes meanwhile, on the other core
+def test_pymcap_doctor_finds_nothing_but_the_allowed_false_positive(
+    recordings: dict[str, Path], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """pymcap-cli's doctor reports no error or warning on any recording but the empty-group
+    SummaryOffset of mcap 1.6.0 (tests/foreign_readers.py)."""
+    problems = [line for path in recordings.values() for line in doctor_findings(path, monkeypatch)]
+    assert problems == []
+
+
+def test_pymcap_doctor_command_line_agrees(recordings: dict[str, Path]) -> None:
+    """The real ``pymcap-cli doctor`` on the short recording: exit code 1 for exactly the one
+    allowed finding (an empty AttachmentIndex group), which the allowance accepts; the file is
+    otherwise complete."""
+    from foreign_readers import is_allowed
+
+    path = recordings["withdrawn"]
+    code, lines = doctor_cli(path)
+    findings = [x for x in lines if x["type"] == "finding" and x["severity"] != "info"]
+    summary = next(x for x in lines if x["type"] == "summary")
+    assert summary["complete"] and summary["messages"] > 0
+    assert [x["code"] for x in findings] == ["SUMMARY_OFFSET_WITHOUT_GROUP"]
+    assert "AttachmentIndex" in findings[0]["message"]
+    assert all(is_allowed(path, x["code"], x["severity"], x["offset"]) for x in findings)
+    assert code == 1  # the command counts the false positive as an error
+
+
 def test_foxglove_decodes_every_message_to_what_teachapp_reads(
-    recordings: dict[str, Path], loaded: dict[str, LoadedRecording]
+    recordings: dict[str, Path],
+    foxglove_run: subprocess.Popen[str],
+    loaded: dict[str, LoadedRecording],
 ) -> None:
     """Foxglove's decoder reads every message of every recording without error or trailing
     bytes (the script checks), every topic with its ROS 2 type, the same number of messages per
     topic, and the same joint positions, zone modes, waypoints, withdrawals, events and URDF as
     teachapp's reader."""
-    decoded = foxglove_decode(list(recordings.values()))
+    decoded = finish_foxglove_decode(foxglove_run)
     for name, path in recordings.items():
         fox = decoded[str(path)]
         rec = loaded[name]
@@ -91,32 +139,6 @@ def test_foxglove_decodes_every_message_to_what_teachapp_reads(
         assert fox["robot_description"] == rec.urdf != ""
         assert fox["tf_static_children"] and fox["marker_arrays"] > 0
     assert decoded[str(recordings["withdrawn"])]["waypoint_removals"] == [1]
-
-
-def test_pymcap_doctor_finds_nothing_but_the_allowed_false_positive(
-    recordings: dict[str, Path], monkeypatch: pytest.MonkeyPatch
-) -> None:
-    """pymcap-cli's doctor reports no error or warning on any recording but the empty-group
-    SummaryOffset of mcap 1.6.0 (tests/foreign_readers.py)."""
-    problems = [line for path in recordings.values() for line in doctor_findings(path, monkeypatch)]
-    assert problems == []
-
-
-def test_pymcap_doctor_command_line_agrees(recordings: dict[str, Path]) -> None:
-    """The real ``pymcap-cli doctor`` on the short recording: exit code 1 for exactly the one
-    allowed finding (an empty AttachmentIndex group), which the allowance accepts; the file is
-    otherwise complete."""
-    from foreign_readers import is_allowed
-
-    path = recordings["withdrawn"]
-    code, lines = doctor_cli(path)
-    findings = [x for x in lines if x["type"] == "finding" and x["severity"] != "info"]
-    summary = next(x for x in lines if x["type"] == "summary")
-    assert summary["complete"] and summary["messages"] > 0
-    assert [x["code"] for x in findings] == ["SUMMARY_OFFSET_WITHOUT_GROUP"]
-    assert "AttachmentIndex" in findings[0]["message"]
-    assert all(is_allowed(path, x["code"], x["severity"], x["offset"]) for x in findings)
-    assert code == 1  # the command counts the false positive as an error
 
 
 def test_foxglove_decoder_refuses_a_damaged_recording(
