@@ -9,7 +9,10 @@ deserialiser and the payloads with ``rosbags``, and compares them with the recor
 from __future__ import annotations
 
 import json
+import os
 import socket
+import subprocess
+import sys
 import threading
 import time
 from collections import defaultdict
@@ -125,8 +128,11 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
     started_ns = time.time_ns()
     try:
         session.start()
-        path = session.start_recording("zenoh")
-        time.sleep(1.0)
+        session.start_recording("zenoh")
+        time.sleep(0.4)
+        session.mark_waypoint("live")
+        session.log_event("live_test", "an event of the web side")
+        time.sleep(0.6)
         recording = session.stop_recording()
         assert recording is not None
         time.sleep(0.3)  # the tap's last samples
@@ -137,7 +143,6 @@ def live(tmp_path_factory: pytest.TempPathFactory) -> Iterator[Live]:
             s.undeclare()
         observer.close()
         router.close()
-    del path
 
 
 def _recorded(path: Path, topic: str) -> dict[int, bytes]:
@@ -178,6 +183,28 @@ def test_every_topic_is_published(live: Live) -> None:
     """The per-tick topics, /teach/markers and the latched topics all reach their data keys."""
     for topic in ("/tf", "/odom", "/wrench", "/teach/feedback_wrench", "/teach/markers", *LATCHED):
         assert live.collector.get(_key(topic)), f"nothing on {topic}"
+
+
+@pytest.mark.parametrize(
+    ("topic", "schema"),
+    [
+        ("/teach/waypoints", "teachapp_msgs/msg/Waypoint"),
+        ("/teach/events", "rcl_interfaces/msg/Log"),
+    ],
+)
+def test_waypoints_and_events_are_the_recordings_bytes(live: Live, topic: str, schema: str) -> None:
+    """The waypoint marked and the event logged while recording arrive once each, with the
+    bytes the recording holds for them."""
+    recorded = set(_recorded(live.recording, topic).values())
+    samples = [s.payload for s in live.collector.get(_key(topic))]
+    assert samples
+    matched = [p for p in samples if p in recorded]
+    if topic == "/teach/waypoints":
+        assert len(samples) == len(matched) == 1
+        assert STORE.deserialize_cdr(samples[0], schema).label == "live"
+    else:
+        texts = [STORE.deserialize_cdr(p, schema).msg for p in matched]
+        assert texts.count("an event of the web side") == 1
 
 
 def test_attachments(live: Live) -> None:
@@ -320,3 +347,20 @@ def test_the_in_process_router_takes_ros_nodes(tmp_path: Path) -> None:
             peer.close()
     finally:
         transport.close()
+
+
+def test_serve_with_an_unreachable_router_is_one_line_and_exit_2(tmp_path: Path) -> None:
+    """`serve --ros2 --zenoh-connect` to a port nobody listens on: exit 2 and one readable
+    line (no Zenoh source path, no traceback), before the page or the robot start."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+    endpoint = f"tcp/127.0.0.1:{_free_port()}"
+    done = subprocess.run(
+        [sys.executable, "-m", "teachapp", "serve", "--port", "0", "--ros2",
+         "--zenoh-connect", endpoint, "--recordings", str(tmp_path)],
+        capture_output=True, text=True, timeout=120, env=env, cwd=tmp_path,
+    )  # fmt: skip
+    assert done.returncode == 2, done.stderr
+    errors = [line for line in done.stderr.splitlines() if line.strip()]
+    assert len(errors) == 1 and errors[0].startswith("teachapp: error: cannot start"), errors
+    assert endpoint in errors[0] and "Traceback" not in done.stderr and ".rs" not in errors[0]
+    assert "starting" in done.stdout and "open http" not in done.stdout

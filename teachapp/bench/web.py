@@ -28,9 +28,12 @@ updates at 30 Hz). Printed:
   Chromium, no playwright in this process: the set-up of a real user), recording on;
 - a silently lost operator connection → hand released, over 20 simulated network losses, with
   the healthy ping round trip as its baseline (:mod:`teachapp.bench.silent_loss`);
-- the control-loop timing with the Foxglove server (``serve --foxglove``) off and on in the same
-  run, one client reading every topic, and the cost of publishing
-  (:mod:`teachapp.bench.foxglove_cost`; measured first, also without Chromium).
+- first, without a browser: the control loop with a recording, without and with publishing on
+  ROS 2 over Zenoh (``serve --ros2``), the cost of a put, the tap's lag and the delivery time
+  (:mod:`teachapp.bench.ros2`);
+- then, also without a browser: the control-loop timing with the Foxglove server
+  (``serve --foxglove``) off and on in the same run, one client reading every topic, and the
+  cost of publishing (:mod:`teachapp.bench.foxglove_cost`).
 
 The control thread runs real-time (SCHED_FIFO) when the OS allows it
 (:mod:`teachapp.runtime.priority`), in the baseline too.
@@ -227,6 +230,11 @@ def run(quick: bool) -> None:
     from teachapp.webapp.serve import start_teach_server
 
     duration_s = 10.0 if quick else 60.0
+    from teachapp.bench.ros2 import measure, print_ros2
+
+    ros2_s = 5.0 if quick else 20.0
+    print(f"ROS 2 over Zenoh: control loop {ros2_s:.0f} s without, {ros2_s:.0f} s with …")
+    print_ros2(measure(ros2_s), _jitter_line)
     priority = "?"
     n_keys = 10 if quick else 30
     fox_s = min(duration_s, 10.0)

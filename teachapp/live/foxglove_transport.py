@@ -24,6 +24,7 @@
 
 from __future__ import annotations
 
+import collections
 import ipaddress
 import threading
 import time
@@ -109,8 +110,11 @@ class FoxgloveStats:
     assets_refused: int = 0
     client_writes_refused: int = 0
     """Client advertisements or messages that reached the listener (none should: read only)."""
-    log_s: list[float] = field(default_factory=list)
-    """Duration of each ``Channel.log`` [s] (kept only with ``measure=True``: the benchmark)."""
+    log_s: collections.deque[float] = field(
+        default_factory=lambda: collections.deque(maxlen=100_000)
+    )
+    """Duration of the last ``Channel.log`` calls [s] (kept only with ``measure=True``: the
+    benchmark)."""
 
 
 class FoxgloveTransport:

@@ -28,8 +28,9 @@ from __future__ import annotations
 import json
 import threading
 import time
+from collections import deque
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import zenoh
@@ -48,8 +49,10 @@ from teachapp.live.tap import LiveChannel, LiveSample
 from teachapp.live.type_hash import type_hash_rihs01
 
 ROUTER_PORT = 7447  # rmw_zenohd's port
-LOOPBACK_LISTEN: tuple[str, ...] = (f"tcp/127.0.0.1:{ROUTER_PORT}",)
-"""Where the in-process router listens by default: this machine only."""
+LOOPBACK_LISTEN: tuple[str, ...] = (f"tcp/127.0.0.1:{ROUTER_PORT}", f"tcp/[::1]:{ROUTER_PORT}")
+"""Where the in-process router listens by default: this machine only, IPv4 and IPv6 (ROS 2
+nodes look for ``tcp/localhost:7447``, which may resolve to either); IPv4 alone where the
+machine has no IPv6 loopback."""
 REMOTE_LISTEN: tuple[str, ...] = (f"tcp/[::]:{ROUTER_PORT}",)
 """Where it listens with ``--allow-remote``: every interface (rmw_zenohd's default)."""
 LATCHED_HEARTBEAT_S = 0.5  # [s] sporadic heartbeat of a latched publisher (rmw_zenoh's)
@@ -93,6 +96,17 @@ class ZenohOptions:
         return config
 
 
+def _open(options: ZenohOptions) -> zenoh.Session:
+    """The session of ``options``; the default loopback router falls back to IPv4 alone when
+    the IPv6 loopback cannot be bound."""
+    try:
+        return zenoh.open(options.session_config())
+    except zenoh.ZError:
+        if options.connect or options.listen != LOOPBACK_LISTEN:
+            raise
+    return zenoh.open(replace(options, listen=LOOPBACK_LISTEN[:1]).session_config())
+
+
 @dataclass(slots=True)
 class _Publisher:
     """One declared channel: its Zenoh publisher, liveliness token, GID and sequence."""
@@ -111,7 +125,7 @@ class ZenohStats:
     """Samples put (a put with congestion control *drop* may still be dropped downstream)."""
     errors: int = 0
     """Puts that raised (a closed session)."""
-    put_s: list[float] = field(default_factory=list)
+    put_s: deque[float] = field(default_factory=lambda: deque(maxlen=100_000))
     """Duration of the last puts [s] (kept only with ``measure=True``: the benchmark)."""
 
 
@@ -126,14 +140,15 @@ class ZenohTransport:
         self.options = options
         self._measure = measure
         try:
-            self.session = zenoh.open(options.session_config())
+            self.session = _open(options)
         except zenoh.ZError as exc:
             where = (
                 f"the Zenoh router at {', '.join(options.connect)}"
                 if options.connect
                 else f"a Zenoh router on {', '.join(options.listen)}"
             )
-            raise LiveError(f"cannot start {where}: {exc}") from None
+            reason = str(exc).split(" at /", 1)[0].rstrip(" .!")  # without Zenoh's source path
+            raise LiveError(f"cannot start {where}: {reason}") from None
         self.node = RmwNode(
             options.domain_id,
             str(self.session.info.zid()),
