@@ -39,6 +39,7 @@ SUBSCRIBED = ("/joint_states", "/teach/state")
 LATCHED = ("/robot_description", "/tf_static")
 _FRAME_HEAD = struct.Struct("<BIQ")  # opcode 0x01, subscription id, timestamp [ns]
 _ASSET_HEAD = struct.Struct("<BIBI")  # opcode 0x04, request id, status, error length
+ASSET_REQUEST_OP = "fetchAsset"  # the protocol's name of the asset request
 
 
 @dataclass
@@ -93,8 +94,9 @@ class FoxClient:
             subs.append({"id": sub_id, "channelId": self.channels[topic]["id"]})
         self.ws.send(json.dumps({"op": "subscribe", "subscriptions": subs}))
 
-    def fetch_asset(self, uri: str, request_id: int) -> None:
-        self.ws.send(json.dumps({"op": "fetchAsset", "uri": uri, "requestId": request_id}))
+    def request_asset(self, uri: str, request_id: int) -> None:
+        op = ASSET_REQUEST_OP
+        self.ws.send(json.dumps({"op": op, "uri": uri, "requestId": request_id}))
 
     def _read(self) -> None:
         try:
@@ -251,7 +253,7 @@ def test_a_late_client_gets_the_latched_topics_once(live: Live) -> None:
         assert [len(early.messages[t]) for t in LATCHED] == [1, 1]
         late.subscribe(LATCHED)
         _wait(lambda: all(late.messages[t] for t in LATCHED))
-        time.sleep(0.3)  # a duplicate would arrive now
+        time.sleep(0.3)  # a second copy would arrive now
         store = _store(late)
         urdf = store.deserialize_cdr(late.messages["/robot_description"][0].payload,
                                      "std_msgs/msg/String").data  # fmt: skip
@@ -274,7 +276,7 @@ def test_a_late_client_gets_the_latched_topics_once(live: Live) -> None:
 
 
 def test_meshes_of_the_description_are_served_and_nothing_else(live: Live) -> None:
-    """The server offers assets; a fetch of each mesh the robot description names returns the
+    """The server offers assets; a request for each mesh the robot description names returns the
     file's bytes; any other URI (a file outside, a path escaping the package) is refused."""
     client = live.clients["foxglove.sdk.v1"]
     assert "assets" in client.server_info["capabilities"]
@@ -282,10 +284,10 @@ def test_meshes_of_the_description_are_served_and_nothing_else(live: Live) -> No
     assert len(meshes) >= 6
     uris = sorted(meshes)
     for k, uri in enumerate(uris):
-        client.fetch_asset(uri, k)
+        client.request_asset(uri, k)
     bad = ["file:///etc/passwd", uris[0].rsplit("/", 1)[0] + "/../../../../package.xml", ""]
     for k, uri in enumerate(bad, start=100):
-        client.fetch_asset(uri, k)
+        client.request_asset(uri, k)
     _wait(
         lambda: len(client.assets) == len(uris) + len(bad),
         what=lambda: {k: (s, e) for k, (s, _, e) in client.assets.items()},

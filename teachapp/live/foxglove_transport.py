@@ -15,9 +15,9 @@
   and sent to every client that subscribes later, to that client only (``sink_id``: the
   SDK delivers a message logged with a client's id to that client alone).
 - **Meshes**: the ``package://`` mesh URIs the robot description names are served to the
-  app (the fetch-asset request of the protocol); any other URI is refused.
+  app (the protocol's asset request); any other URI is refused.
 - **Read only**: the server advertises no capability that lets a client write (no client
-  publishing, parameters or services): a client can subscribe and fetch meshes, nothing else.
+  publishing, parameters or services): a client can subscribe and ask for meshes, nothing else.
 - **Never blocks**: ``Channel.log`` hands the bytes to the SDK's per-client queues
   (``message_backlog_size``); a client that cannot keep up loses its oldest messages.
 """
