@@ -166,6 +166,8 @@ def test_commands_on_corrupt_files(
         ["simulate", "elbow", "--params", "/nonexistent.toml"],
         ["simulate", "elbow", "--model", "ur99"],
         ["serve", "--port", "eighty"],
+        ["serve", "--foxglove", "eighty"],
+        ["serve", "--foxglove", "70000"],
         ["serve", "--ros2", "--ros-domain-id", "233"],
         ["serve", "--ros2", "--ros-domain-id", "zero"],
         ["serve", "--zenoh-connect", "tcp/127.0.0.1:7447"],

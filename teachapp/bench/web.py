@@ -30,7 +30,10 @@ updates at 30 Hz). Printed:
   the healthy ping round trip as its baseline (:mod:`teachapp.bench.silent_loss`);
 - first, without a browser: the control loop with a recording, without and with publishing on
   ROS 2 over Zenoh (``serve --ros2``), the cost of a put, the tap's lag and the delivery time
-  (:mod:`teachapp.bench.ros2`).
+  (:mod:`teachapp.bench.ros2`);
+- then, also without a browser: the control-loop timing with the Foxglove server
+  (``serve --foxglove``) off and on in the same run, one client reading every topic, and the
+  cost of publishing (:mod:`teachapp.bench.foxglove_cost`).
 
 The control thread runs real-time (SCHED_FIFO) when the OS allows it
 (:mod:`teachapp.runtime.priority`), in the baseline too.
@@ -222,6 +225,7 @@ def run(quick: bool) -> None:
     """Measure and print (module docstring)."""
     import psutil
 
+    from teachapp.bench.foxglove_cost import measure_foxglove_cost, print_foxglove_cost
     from teachapp.safety.access import AccessToken
     from teachapp.webapp.serve import start_teach_server
 
@@ -233,6 +237,10 @@ def run(quick: bool) -> None:
     print_ros2(measure(ros2_s), _jitter_line)
     priority = "?"
     n_keys = 10 if quick else 30
+    fox_s = min(duration_s, 10.0)
+    print(f"Foxglove server off, then on, {fox_s:.0f} s each (hand moving) …", flush=True)
+    fox_off, fox_on = measure_foxglove_cost(fox_s)
+    print_foxglove_cost(fox_off, fox_on, _jitter_line)
     executable = _chromium()
     try:
         from playwright.sync_api import sync_playwright
