@@ -34,7 +34,14 @@ def ur(
         [],
         "--inject",
         help="EVENT@T: protective-stop, safeguard-stop, emergency-stop, local-mode, "
-        "connection-drop, reduced-mode, fault, program-stop, speed-slider, freedrive (repeatable).",
+        "connection-drop, reduced-mode, fault, program-stop, speed-slider, freedrive, or "
+        "inputN=on|off (digital input N held or released; repeatable).",
+    ),
+    clock: str = typer.Option(
+        "start",
+        "--clock",
+        help="start or program: --hand-wrench and --inject times count from the emulator's "
+        "start or from the first control program's start.",
     ),
 ) -> None:
     """A UR controller EMULATOR: RTDE 30004, dashboard 29999, script port 30003, with its own
@@ -44,7 +51,7 @@ def ur(
     """
     from teachapp.emulators.ur.__main__ import build_config, run
 
-    run(build_config(host, model, controller, hand_wrench, inject))
+    run(build_config(host, model, controller, hand_wrench, inject, clock))
 
 
 def register(app: typer.Typer) -> None:

@@ -4,6 +4,9 @@ Example::
 
     teachapp serve --model chimera-ur10 --port 8080 --recordings recordings/
     teachapp serve --params my_params.toml --no-zero-bias
+    teachapp serve --record pick-demo                   # recording from the start; Ctrl-C ends it
+    teachapp serve --robot ur --ur-host 192.168.1.10    # a UR on a table (fixed base)
+    teachapp serve --robot ur --ur-host 192.168.1.10 --mir-host 192.168.12.20   # UR on a MiR
 """
 
 from __future__ import annotations
@@ -46,6 +49,18 @@ def register(app: typer.Typer) -> None:
         robot: str = typer.Option("sim", "--robot", help="sim (default) or ur (a real UR arm)."),
         ur_host: str | None = typer.Option(None, "--ur-host", help="UR controller address."),
         payload_kg: float = typer.Option(0.0, "--payload-kg", help="Payload on the UR [kg]."),
+        mir_host: str | None = typer.Option(
+            None,
+            "--mir-host",
+            help="MiR base address (rosbridge): the UR on the base (zones and springs on); "
+            "without it the UR is a fixed-base arm.",
+        ),
+        mir_port: int = typer.Option(9090, "--mir-port", help="The MiR's rosbridge port."),
+        record: str | None = typer.Option(
+            None,
+            "--record",
+            help="Start recording NAME at once; Ctrl-C (or SIGINT) finishes the recording.",
+        ),
     ) -> None:
         """Start the controller on the simulated robot and the teaching page; prints the URL
         and the control token. Keys on the page: W waypoint, R record, U undo, Space stop,
@@ -58,7 +73,11 @@ def register(app: typer.Typer) -> None:
         from teachapp.webapp.serve import serve as run
 
         quiet_handshake_failures()  # a port scan is no traceback in the operator's terminal
-        factory, robot_text = _robot(robot, ur_host, payload_kg)
+        factory, robot_text = _robot(robot, ur_host, payload_kg, mir_host, mir_port)
+        if record is not None and not record.strip():
+            from teachapp.errors import InvalidInputError
+
+            raise InvalidInputError("--record NAME: the name is empty")
         run(
             model=model,
             host=host,
@@ -69,14 +88,22 @@ def register(app: typer.Typer) -> None:
             zero_bias=zero_bias,
             backend_factory=factory,
             robot_text=robot_text,
+            fixed_base=robot == "ur" and mir_host is None,
+            record=record,
         )
 
 
-def _robot(robot: str, ur_host: str | None, payload_kg: float) -> tuple[Any, str | None]:
+def _robot(
+    robot: str, ur_host: str | None, payload_kg: float, mir_host: str | None, mir_port: int
+) -> tuple[Any, str | None]:
     """(backend_factory, text) of ``--robot``; (None, None) for the simulator."""
     from teachapp.errors import InvalidInputError
 
+    if not 0 < mir_port <= 65535:
+        raise InvalidInputError(f"--mir-port {mir_port}: must be 1..65535")
     if robot == "sim":
+        if mir_host is not None:
+            raise InvalidInputError("--mir-host needs --robot ur (the simulator has its base)")
         return None, None
     if robot != "ur":
         raise InvalidInputError(f"--robot {robot!r}: one of sim, ur")
@@ -87,4 +114,12 @@ def _robot(robot: str, ur_host: str | None, payload_kg: float) -> tuple[Any, str
     from teachapp.robot.ur.backend import ur_backend
     from teachapp.robot.ur.setup import URSetup
 
-    return partial(ur_backend, URSetup(host=ur_host, payload_kg=payload_kg)), f"the UR at {ur_host}"
+    setup = URSetup(host=ur_host, payload_kg=payload_kg)
+    if mir_host is None:
+        return partial(
+            ur_backend, setup
+        ), f"the UR at {ur_host} (fixed base: zones and springs off)"
+    from teachapp.robot.ur.backend import ur_mir_backend
+
+    text = f"the UR at {ur_host} on the MiR at {mir_host}:{mir_port}"
+    return partial(ur_mir_backend, setup, mir_host, mir_port), text

@@ -220,14 +220,21 @@ def serve(
     zero_bias: bool = True,
     backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
     robot_text: str | None = None,
+    fixed_base: bool = False,
+    record: str | None = None,
 ) -> None:
-    """Run the teaching page until Ctrl-C (``teachapp serve``); ``backend_factory`` and its
-    ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator."""
+    """Run the teaching page until Ctrl-C or SIGINT (``teachapp serve``); ``backend_factory``
+    and its ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator.
+    ``fixed_base``: an arm without a mobile base (zones and springs off,
+    :attr:`ControllerParams.fixed_base`). ``record``: start recording under that task name at
+    once; Ctrl-C / SIGINT finishes it (the file is complete, not a ``.part``)."""
     warning = check_host(host, allow_remote=allow_remote)
     if not 0 <= port <= 65535:
         raise InvalidInputError(f"--port must be in 0..65535, got {port}")
     desc = RobotDescription.named(model)
     params, profile_from = serve_params(params_path)
+    if fixed_base and not params.fixed_base:
+        params = params.model_copy(update={"fixed_base": True})
     robot = robot_text or f"the simulated {desc.arm.name}"
     print(f"teachapp: starting {robot} under the controller …", flush=True)
     print(f"teachapp: {guard_profile_text(params, profile_from, params_path)}", flush=True)
@@ -258,9 +265,12 @@ def serve(
     print(f"teachapp: control loop at {ts.session.rate_hz:g} Hz, {ts.session.realtime_priority}")
     for part in leftovers:
         print(f"teachapp: unfinished recording {part.name}: recover it from the page", flush=True)
-    print("teachapp: Ctrl-C to stop", flush=True)
     stop = threading.Event()
     try:
+        if record is not None:
+            started = ts.session.start_recording(task=record)
+            print(f"teachapp: recording → {started}  (Ctrl-C finishes it)", flush=True)
+        print("teachapp: Ctrl-C to stop", flush=True)
         while not stop.wait(0.5):
             if ts.session.error is not None:  # the robot is not under control any more
                 raise RobotError(

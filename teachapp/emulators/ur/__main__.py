@@ -18,10 +18,16 @@ from teachapp.errors import TeachappError
 
 
 def build_config(
-    host: str, model: str, controller: str, hand_wrench: list[str], inject: list[str]
+    host: str,
+    model: str,
+    controller: str,
+    hand_wrench: list[str],
+    inject: list[str],
+    clock: str = "start",
 ) -> EmulatorConfig:
     """The emulator's configuration from command-line texts; raises InvalidInputError."""
     return EmulatorConfig(
+        clock=clock,
         host=host,
         model=model,
         controller=controller,
@@ -53,9 +59,19 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--controller", default="5.15", help="5.15 (e-series) or 3.15 (CB3)")
     parser.add_argument("--hand-wrench", action="append", default=[], metavar="W@T0-T1")
     parser.add_argument("--inject", action="append", default=[], metavar="EVENT@T")
+    parser.add_argument(
+        "--clock",
+        default="start",
+        choices=("start", "program"),
+        help="--hand-wrench and --inject times count from the emulator's start or from the "
+        "first control program's start",
+    )
     args = parser.parse_args(argv)
     try:
-        run(build_config(args.host, args.model, args.controller, args.hand_wrench, args.inject))
+        config = build_config(
+            args.host, args.model, args.controller, args.hand_wrench, args.inject, args.clock
+        )
+        run(config)
     except TeachappError as exc:
         sys.stderr.write(f"teachapp emulator ur: error: {exc}\n")
         return 2

@@ -14,8 +14,10 @@ The emulator's own rules (not claims about a real controller), documented in ``d
   :data:`PROGRAM_STOP_DECEL_RAD_S2`. A program stop removes the watchdog.
 - ``actual_TCP_force``: the sum of the active ``--hand-wrench`` wrenches (Σ_M, at the TCP) minus
   the reading at the last ``zero_ftsensor()``. CB3: zero (it has no FT sensor).
-- Injected events latch until the emulator restarts, except the protective stop (unlockable)
-  and the speed slider.
+- Injected events latch until the emulator restarts, except the protective stop (unlockable),
+  the speed slider and the digital inputs (``inputN=on|off``, in ``actual_digital_input_bits``).
+- ``--clock program``: hand-wrench and injection times count from the first program start
+  (a client connected and its control script runs), not from the emulator's start.
 """
 
 from __future__ import annotations
@@ -28,7 +30,7 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from teachapp.emulators.ur.config import EmulatorConfig, Event
+from teachapp.emulators.ur.config import EmulatorConfig, Event, Injection
 from teachapp.kinematics.arm_models import ARM_MODELS
 from teachapp.kinematics.dh import dh_frames
 
@@ -89,6 +91,9 @@ class EmulatedArm:
         self.dropped = False
         """A ``connection-drop`` happened: the servers close every connection and refuse more."""
         self._pending = sorted(config.injections, key=lambda i: i.t_s)
+        self.clock_origin_s: float | None = 0.0 if config.clock == "start" else None
+        """Emulator time [s] the ``--hand-wrench`` and ``--inject`` times count from (None:
+        ``--clock program`` before the first program started)."""
         self.on_program_stop: Callable[[], None] = lambda: None
 
     # --- commands (from the control script and the dashboard) ----------------------------------
@@ -144,6 +149,8 @@ class EmulatedArm:
                 return False
             self.program_running = True
             self.program_name = name
+            if self.clock_origin_s is None:
+                self.clock_origin_s = self.t_s
             self.log(f"program {name!r} running")
             return True
 
@@ -207,8 +214,8 @@ class EmulatedArm:
         """
         with self.lock:
             self.t_s += dt_s
-            while self._pending and self._pending[0].t_s <= self.t_s:
-                self._inject(self._pending.pop(0).event)
+            while self._pending and self._pending[0].t_s <= self.event_time_s:
+                self._inject(self._pending.pop(0))
             if self.watchdog_hz is not None and self.program_running:
                 now = time.monotonic()
                 age_s = now - self.input_updated_wall_s.get(self.watchdog_field, now)
@@ -238,7 +245,24 @@ class EmulatedArm:
         self.qd = [0.0] * 6
         self.qd_target = [0.0] * 6
 
-    def _inject(self, event: Event) -> None:
+    @property
+    def event_time_s(self) -> float:
+        """The time ``--hand-wrench`` and ``--inject`` count [s] (−∞ before the clock runs)."""
+        if self.clock_origin_s is None:
+            return -math.inf
+        return self.t_s - self.clock_origin_s
+
+    def _inject(self, injection: Injection) -> None:
+        event = injection.event
+        if event is Event.INPUT:
+            bit = 1 << injection.input_index
+            held = "on" if injection.input_on else "off"
+            self.log(f"injected: input{injection.input_index}={held}")
+            if injection.input_on:
+                self.digital_inputs |= bit
+            else:
+                self.digital_inputs &= ~bit
+            return
         self.log(f"injected: {event.value}")
         if event is Event.PROTECTIVE_STOP:
             self.protective_stop("injected")
@@ -279,7 +303,7 @@ class EmulatedArm:
         if not self.config.e_series:
             return w
         for hand in self.config.hand_wrenches:
-            if hand.t0_s <= self.t_s <= hand.t1_s:
+            if hand.t0_s <= self.event_time_s <= hand.t1_s:
                 w = [a + b for a, b in zip(w, hand.wrench_base, strict=True)]
         return w
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass, field
 from enum import StrEnum
 
@@ -23,6 +24,8 @@ class Event(StrEnum):
     PROGRAM_STOP = "program-stop"
     SPEED_SLIDER = "speed-slider"
     FREEDRIVE = "freedrive"
+    INPUT = "input"
+    """A digital input changes: ``inputN=on@T`` / ``inputN=off@T`` (N = 0..7)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -59,21 +62,34 @@ class Injection:
 
     event: Event
     t_s: float
+    input_index: int = -1
+    """For :attr:`Event.INPUT`: which standard digital input (0..7)."""
+    input_on: bool = False
+    """For :attr:`Event.INPUT`: held (True) or released."""
 
     @staticmethod
     def parse(text: str) -> Injection:
-        """``EVENT@T``, e.g. ``protective-stop@3``."""
-        names = ", ".join(e.value for e in Event)
+        """``EVENT@T``, e.g. ``protective-stop@3``, or ``inputN=on@T`` / ``inputN=off@T``."""
+        names = ", ".join(e.value for e in Event if e is not Event.INPUT)
         try:
             name, t = text.split("@")
-            event, t_s = Event(name), float(t)
+            t_s = float(t)
+            index, on = -1, False
+            match = re.fullmatch(r"input([0-7])=(on|off)", name)
+            if match:
+                event, index, on = Event.INPUT, int(match[1]), match[2] == "on"
+            else:
+                event = Event(name)
+                if event is Event.INPUT:
+                    raise ValueError(name)
         except ValueError:
             raise InvalidInputError(
-                f"--inject {text!r}: expected EVENT@T with EVENT one of {names}"
+                f"--inject {text!r}: expected EVENT@T with EVENT one of {names}, "
+                "or inputN=on|off (N = 0..7)"
             ) from None
         if not (math.isfinite(t_s) and t_s >= 0.0):
             raise InvalidInputError(f"--inject {text!r}: T must be a time ≥ 0 [s]")
-        return Injection(event, t_s)
+        return Injection(event, t_s, index, on)
 
 
 CONTROLLERS: dict[str, tuple[int, int, int, int]] = {
@@ -99,6 +115,9 @@ class EmulatorConfig:
     remote_control: bool = True
     speed_slider_after: float = 0.5
     """The speed slider after a ``speed-slider`` event [-]."""
+    clock: str = "start"
+    """What ``--hand-wrench`` and ``--inject`` times count from: ``start`` (the emulator's
+    start) or ``program`` (the first control program started: after a client's connect)."""
     extra: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -109,6 +128,8 @@ class EmulatorConfig:
             raise InvalidInputError(
                 f"--controller {self.controller!r}: one of {', '.join(CONTROLLERS)}"
             )
+        if self.clock not in ("start", "program"):
+            raise InvalidInputError(f"--clock {self.clock!r}: one of start, program")
         if len(self.q0_rad) != 6 or len(self.tcp_offset) != 6:
             raise InvalidInputError("q0_rad and tcp_offset need six numbers")
 

@@ -177,7 +177,7 @@ class URBackend(RobotBackend):
             self._latch(
                 RobotStatus(
                     RobotCondition.CONNECTION_LOST,
-                    f"connection to the UR arm at {self.setup.host} lost",
+                    f"connection to the UR arm at {self.setup.host} lost; the base is stopped too",
                 )
             )
         else:
@@ -215,7 +215,7 @@ class URBackend(RobotBackend):
             self._latch(
                 RobotStatus(
                     RobotCondition.CONNECTION_LOST,
-                    f"connection to the UR arm at {self.setup.host} lost",
+                    f"connection to the UR arm at {self.setup.host} lost; the base is stopped too",
                 )
             )
         if self._latched is not None:
@@ -267,9 +267,7 @@ class URBackend(RobotBackend):
         if self._latched is None:
             return
         if self._latched.condition is RobotCondition.CONNECTION_LOST or self._rx is None:
-            raise RobotError(
-                f"the connection to the UR at {self.setup.host} was lost: restart teachapp"
-            )
+            raise RobotError(f"{self._latched.text}: restart teachapp")
         live = self._live_status(need_program=False)
         if live.condition is RobotCondition.PROTECTIVE_STOP:
             waited = time.monotonic() - self._latched_at_s
@@ -283,6 +281,7 @@ class URBackend(RobotBackend):
             live = self._wait_status(lambda s: s.condition is not RobotCondition.PROTECTIVE_STOP)
         if not live.ok:
             raise RobotError(f"cannot resume: {live.text}")
+        self._check_base_resumable()
         if not self._db.isInRemoteControl():
             raise RobotError("cannot resume: the UR is in local control (switch to remote)")
         if not self._ctl.reuploadScript():
@@ -380,16 +379,32 @@ class URBackend(RobotBackend):
         self._latched_at_s = time.monotonic()
         self.stop()  # once: speedStop (if the script still runs) and a zero base twist
 
+    def _check_base_resumable(self) -> None:
+        """Raise RobotError unless the base (if any) is connected and ready now."""
+        if self.base is None:
+            return
+        reading = self.base.read()
+        if not reading.connected:
+            raise RobotError(f"cannot resume: the base is not connected ({reading.state_text})")
+        if not reading.ready:
+            raise RobotError(f"cannot resume: the base is not ready: {reading.state_text}")
+
     def _read_base(self) -> tuple[Array, Array]:
         if self.base is None:
             return self._base_pose0.copy(), np.zeros(2)
         reading = self.base.read()
         if not reading.connected:
-            self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, "connection to the base lost"))
+            self._latch(
+                RobotStatus(
+                    RobotCondition.CONNECTION_LOST,
+                    f"connection to the base lost ({reading.state_text}); the arm is stopped too",
+                )
+            )
         elif not reading.ready:
             self._latch(
                 RobotStatus(
-                    RobotCondition.BASE_NOT_READY, f"the base is not ready: {reading.state_text}"
+                    RobotCondition.BASE_NOT_READY,
+                    f"the base is not ready: {reading.state_text}; the arm is stopped too",
                 )
             )
         return np.array(reading.pose_world, dtype=float), np.array(
@@ -401,3 +416,14 @@ def ur_backend(setup: URSetup, desc: RobotDescription) -> URBackend:
     """A fixed-base :class:`URBackend`: picklable as ``functools.partial(ur_backend, setup)``,
     the ``backend_factory`` the control process calls with the description."""
     return URBackend(desc, setup)
+
+
+def ur_mir_backend(
+    setup: URSetup, mir_host: str, mir_port: int, desc: RobotDescription
+) -> URBackend:
+    """A :class:`URBackend` with a MiR base over rosbridge at ``mir_host:mir_port``: picklable
+    as ``functools.partial(ur_mir_backend, setup, mir_host, mir_port)``; the base is built in
+    the control process (its threads and socket live there)."""
+    from teachapp.robot.mir.base import MirBase
+
+    return URBackend(desc, setup, base=MirBase(mir_host, mir_port))

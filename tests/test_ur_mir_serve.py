@@ -1,0 +1,156 @@
+"""``serve`` with a UR on a MiR: the whole stack (control process, UR backend with the MiR base)
+on both emulators, through the real ur_rtde and roslibpy clients.
+
+The emulators are test doubles with their own rules (docs/hardware.md, docs/hardware-mir.md):
+the MiR emulator moves only in ManualControl and its ``--inject EVENT@T`` counts from its first
+client; the UR emulator's hand wrench window counts from its own start.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import time
+from collections.abc import Callable
+from functools import partial
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from teachapp.errors import RobotError
+from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.recording.records import TickRecord
+from teachapp.robot.ur.backend import ur_mir_backend
+from teachapp.robot.ur.setup import URSetup
+from teachapp.webapp.serve import TeachServer, start_teach_server
+from tests.test_robot_mir import Emulator as MirEmulator
+from tests.ur_emulator_helpers import REPO, ur_emulator
+
+ENV = {**os.environ, "PYTHONPATH": str(REPO)}
+
+
+def _serve(ur_host: str, mir_port: int, tmp_path: Path) -> TeachServer:
+    return start_teach_server(
+        desc=RobotDescription.named("ur10e"),
+        port=0,
+        recordings_dir=tmp_path,
+        token=None,
+        backend_factory=partial(ur_mir_backend, URSetup(host=ur_host), "127.0.0.1", mir_port),
+    )
+
+
+def _wait_tick(ts: TeachServer, done: Callable[[TickRecord], bool], timeout_s: float) -> TickRecord:
+    deadline = time.monotonic() + timeout_s
+    while True:
+        tick = ts.session.last_tick()
+        if tick is not None and done(tick):
+            return tick
+        assert time.monotonic() < deadline, f"timed out; last tick {tick}"
+        time.sleep(0.05)
+
+
+def _stop_texts(ts: TeachServer) -> list[str]:
+    return [e.text for e in ts.session.recent_events if e.kind == "protective_stop"]
+
+
+def test_pull_beyond_r_o_drives_the_base_and_a_base_pause_halts_both(tmp_path: Path) -> None:
+    """A 40 N pull on the tool away from the base (UR emulator, Σ_M −x from 2 s after its control script started) takes the
+    EE beyond r_o: MiR-Mode, and the MiR emulator's odometry moves (the base is driven over
+    rosbridge). When the MiR leaves ManualControl (injected Pause), arm and base halt, the
+    page's event names the base, P is refused while the base is paused, nothing resumes."""
+    mir = MirEmulator("--inject", "pause@9")
+    try:
+        with ur_emulator("--clock", "program", "--hand-wrench=-40,0,0,0,0,0@2-60") as emu:
+            ts = _serve(emu.host, mir.port, tmp_path)
+            try:
+                first = ts.session.last_tick()
+                assert first is not None and not first.protective_stop
+                pose0 = np.array(first.base_pose_world)
+                tick = _wait_tick(
+                    ts,
+                    lambda t: (
+                        np.linalg.norm(np.array(t.base_pose_world)[:2] - pose0[:2]) > 0.02
+                        or t.protective_stop
+                    ),
+                    30.0,
+                )
+                assert not tick.protective_stop, _stop_texts(ts)
+                assert tick.r_m > 0.8 - 0.05 and tick.mode != "ur"
+                tick = _wait_tick(ts, lambda t: t.protective_stop, 20.0)
+                texts = _stop_texts(ts)
+                assert texts and "base is not ready" in texts[-1] and "Pause" in texts[-1]
+                assert "arm is stopped too" in texts[-1]
+                with pytest.raises(RobotError, match="base is not ready"):
+                    ts.session.reset_protective_stop()
+                time.sleep(1.0)
+                later = ts.session.last_tick()
+                assert later is not None and later.protective_stop
+                np.testing.assert_allclose(later.qd_rad_s, np.zeros(6), atol=1e-9)
+                assert abs(later.base_twist_base[0]) < 1e-3
+            finally:
+                ts.close()
+    finally:
+        mir.close()
+
+
+def test_losing_the_base_connection_halts_the_arm_and_names_the_base(tmp_path: Path) -> None:
+    """The MiR emulator drops every connection (as a lost network would): the loop halts, the
+    event says the base connection was lost and the arm was stopped, the UR emulator's arm
+    comes to rest, and P asks for a restart."""
+    mir = MirEmulator("--inject", "drop@4")
+    try:
+        with ur_emulator() as emu:
+            ts = _serve(emu.host, mir.port, tmp_path)
+            try:
+                _wait_tick(ts, lambda t: t.protective_stop, 20.0)
+                texts = _stop_texts(ts)
+                assert texts and "connection to the base lost" in texts[-1], texts
+                assert "arm is stopped too" in texts[-1]
+                with pytest.raises(RobotError, match="restart teachapp"):
+                    ts.session.reset_protective_stop()
+                tick = _wait_tick(ts, lambda t: float(np.abs(t.qd_rad_s).max()) < 1e-9, 5.0)
+                assert tick.protective_stop
+            finally:
+                ts.close()
+    finally:
+        mir.close()
+
+
+def _robot_check(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "teachapp", "robot-check", "--robot", "ur", *args],
+        capture_output=True,
+        text=True,
+        env=ENV,
+        cwd=REPO,
+        timeout=120,
+    )
+
+
+def test_robot_check_reports_the_base_state_and_odometry_or_one_line() -> None:
+    """robot-check --mir-host prints the MiR's state and odometry and exits 0; a MiR in an
+    emergency stop is exit 2 and one line naming it; the check never drove the base."""
+    with ur_emulator() as emu:
+        mir = MirEmulator()
+        try:
+            proc = _robot_check(
+                "--ur-host", emu.host, "--mir-host", "127.0.0.1", "--mir-port", str(mir.port)
+            )
+            assert proc.returncode == 0, proc.stderr
+            assert "base state: ManualControl" in proc.stdout
+            assert "base odometry: x 0.000 m, y 0.000 m" in proc.stdout
+            assert "/cmd_vel" not in mir.output().replace("subscribe", "")
+        finally:
+            mir.close()
+        mir = MirEmulator("--inject", "estop@0")
+        try:
+            proc = _robot_check(
+                "--ur-host", emu.host, "--mir-host", "127.0.0.1", "--mir-port", str(mir.port)
+            )
+            assert proc.returncode == 2
+            lines = proc.stderr.strip().splitlines()
+            assert len(lines) == 1 and "EmergencyStop" in lines[0], proc.stderr
+        finally:
+            mir.close()
