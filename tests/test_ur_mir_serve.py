@@ -56,10 +56,11 @@ def _stop_texts(ts: TeachServer) -> list[str]:
 
 
 def test_pull_beyond_r_o_drives_the_base_and_a_base_pause_halts_both(tmp_path: Path) -> None:
-    """A 40 N pull on the tool away from the base (UR emulator, Σ_M −x from 2 s after its control script started) takes the
-    EE beyond r_o: MiR-Mode, and the MiR emulator's odometry moves (the base is driven over
-    rosbridge). When the MiR leaves ManualControl (injected Pause), arm and base halt, the
-    page's event names the base, P is refused while the base is paused, nothing resumes."""
+    """A 40 N pull on the tool away from the base (UR emulator: Σ_M −x from 2 s after its
+    control script started) takes the EE beyond r_o: MiR-Mode, and the MiR emulator's odometry
+    moves (the base is driven over rosbridge). When the MiR leaves ManualControl (injected
+    Pause), arm and base halt, the page's event names the base, P is refused while the base is
+    paused, nothing resumes."""
     mir = MirEmulator("--inject", "pause@9")
     try:
         with ur_emulator("--clock", "program", "--hand-wrench=-40,0,0,0,0,0@2-60") as emu:
