@@ -2,8 +2,10 @@
 
 The defaults are those of the safety issue (``docs/safety.md``): a 500 N / 50 N·m sensor range,
 stale after 3 ticks, 0.2 s of valid data before control resumes, a 2 N / 0.2 N·m dead band,
-0.5 m/s and 0.5 rad/s for the base, joint speeds at 90 % of the UR's own limits (so that the
-UR's protective stop stays the last line) and joint accelerations suited to hand guiding.
+0.5 m/s and 0.5 rad/s for the base, the TCP at 0.25 m/s and 1 rad/s in the world frame (arm
+and base together; 0.25 m/s is ISO 10218-1's reduced speed), joint speeds at 90 % of the UR's
+own limits (so that the UR's protective stop stays the last line) and joint accelerations
+suited to hand guiding.
 
 Example::
 
@@ -116,6 +118,21 @@ class SafetyConfig(BaseModel):
         default=2.0,
         gt=0.0,
         description="Deceleration of S used to brake before the shoulder keep-out [m/s²].",
+    )
+    # --- TCP speed (arm and base together, in Σ_W) ----------------------------------------
+    tcp_speed_max_m_s: float = Field(
+        default=0.25,
+        gt=0.0,
+        description=(
+            "Speed of the TCP in the world frame, arm and base together [m/s]; 0.25 m/s is the "
+            "reduced speed of ISO 10218-1 for manual modes (hand guiding). Not a safety-rated "
+            "function: set the robot's own tool speed limit too (docs/hardware.md)."
+        ),
+    )
+    tcp_angular_speed_max_rad_s: float = Field(
+        default=1.0,
+        gt=0.0,
+        description="Angular speed of the tool in the world frame, arm and base together [rad/s].",
     )
     # --- base limits ----------------------------------------------------------------------
     base_speed_max_m_s: float = Field(

@@ -10,7 +10,9 @@ person is a surprise.
 
 Per tick, with limits ū (speeds), a (accelerations), dt the control period:
 
-1. speed:        s_v = min(1, min_k ū_k / |u_k|)                       u ← s_v u
+1. speed:        s_v = min(1, min_k ū_k / |u_k|, v̄ / |v_tcp|, ω̄ / |ω_tcp|)   u ← s_v u
+                 (the TCP's twist in the world frame, arm and base together, is linear in u:
+                 :func:`tcp_twist_base`; given the arm's Jacobian, else only the box)
 2. position:     for each arm joint moving toward its limit, d = distance left to
                  [q_min + m, q_max − m],
                  v_allowed = min(a (√(dt²/4 + 2 d / a) − dt/2), d / dt)
@@ -18,7 +20,8 @@ Per tick, with limits ū (speeds), a (accelerations), dt the control period:
                  (the same braking law on the singularity keep-outs: the distances of q3
                  and q5 from the nearest multiple of π and |S|, :func:`singularity_scale`)
 3. acceleration: Δ = u − u_prev,  κ = min(1, min_k a_k dt / |Δ_k|),  u ← u_prev + κ Δ
-4. position again (hard), on the rate-limited command (braking may need it).
+4. position and TCP speed again (hard), on the rate-limited command (braking may need it;
+   u_prev was within the TCP speed limit at the last tick's q, not necessarily at this one).
 
 The first term is the speed from which the joint stops within d when it slows by a·dt each tick
 (v²/(2a) + v dt/2 = d, the discrete form of √(2 a d)), so the limit is reached with zero
@@ -35,10 +38,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
+import numpy as np
+from numpy.typing import NDArray
+
+from teachapp.control.admittance import compensation_velocity
 from teachapp.errors import InvalidInputError
 from teachapp.kinematics.arm_models import ArmModel
 from teachapp.kinematics.singularity import shoulder_metric_gradient, singular_angle_offset_rad
 from teachapp.safety.config import SafetyConfig
+
+Array = NDArray[np.float64]
 
 N_CMD = 8
 """Length of the command vector u = (q̇1..q̇6, ẋ, θ̇)."""
@@ -51,6 +60,45 @@ def speed_scale(u: Sequence[float], u_max: Sequence[float]) -> float:
         r = abs(x) / x_max
         if r > ratio:
             ratio = r
+    return 1.0 if ratio <= 1.0 else 1.0 / ratio
+
+
+def tcp_twist_base(
+    jac_ee_base: Sequence[Sequence[float]], p_ee_base_m: Sequence[float], u: Sequence[float]
+) -> tuple[float, float, float, float, float, float]:
+    """The TCP's twist (v [m/s], ω [rad/s]) in Σ_B of the command u = (q̇, ẋ, θ̇), the base's
+    motion included; its norms are those in Σ_W (a rotation keeps lengths).
+
+    v_tcp = J_v q̇ + ẋ x̂_B + θ̇ ẑ × p_ee   (the last term is Eq. 8's v_c, ``compensation_velocity``)
+    ω_tcp = J_ω q̇ + θ̇ ẑ
+
+    ``jac_ee_base`` is J ∈ R^{6×6} of the TCP point in Σ_B (linear rows first), ``p_ee_base_m``
+    the TCP in Σ_B [m] relative to the base centre (the origin of Σ_B).
+    """
+    tw = [0.0] * 6
+    for i in range(6):
+        row = jac_ee_base[i]
+        acc = 0.0
+        for k in range(6):
+            acc += row[k] * u[k]
+        tw[i] = acc
+    vc_x, vc_y = compensation_velocity(u[7], p_ee_base_m[0], p_ee_base_m[1])
+    return (tw[0] + u[6] + vc_x, tw[1] + vc_y, tw[2], tw[3], tw[4], tw[5] + u[7])
+
+
+def tcp_speed_scale(
+    jac_ee_base: Sequence[Sequence[float]],
+    p_ee_base_m: Sequence[float],
+    u: Sequence[float],
+    v_max_m_s: float,
+    w_max_rad_s: float,
+) -> float:
+    """The largest s ∈ (0, 1] with |s v_tcp| ≤ v̄ and |s ω_tcp| ≤ ω̄ (:func:`tcp_twist_base`)."""
+    vx, vy, vz, wx, wy, wz = tcp_twist_base(jac_ee_base, p_ee_base_m, u)
+    ratio = max(
+        math.sqrt(vx * vx + vy * vy + vz * vz) / v_max_m_s,
+        math.sqrt(wx * wx + wy * wy + wz * wz) / w_max_rad_s,
+    )
     return 1.0 if ratio <= 1.0 else 1.0 / ratio
 
 
@@ -241,22 +289,44 @@ class CommandLimiter:
         self.last_position_scale = 1.0
         """The smaller of steps 2 and 4's factors of the last tick [-]."""
 
-    def limit(self, u: Sequence[float], q_rad: Sequence[float]) -> list[float]:
-        """Steps 1–4 on ``u`` (8 finite numbers) at joint positions ``q_rad`` (6) [rad]."""
+    def limit(
+        self,
+        u: Sequence[float],
+        q_rad: Sequence[float],
+        tcp: tuple[Array, Array] | None = None,
+    ) -> list[float]:
+        """Steps 1–4 on ``u`` (8 finite numbers) at joint positions ``q_rad`` (6) [rad].
+
+        ``tcp`` = (J ∈ R^{6×6} of the TCP in Σ_B, p_ee in Σ_B [m]) at ``q_rad``
+        (:class:`~teachapp.kinematics.mobile_manipulator.ArmState`'s ``jac_ee_base`` and
+        ``p_ee_base_m``) adds the TCP speed limits; None: the joint and base box only."""
         keepouts = singularity_keepouts(q_rad, self.arm, self.config)  # once per tick
+        jac = p_ee = None
+        if tcp is not None:
+            jac, p_ee = tcp[0].tolist(), tcp[1].tolist()
         s_v = speed_scale(u, self.u_max)
+        if jac is not None and p_ee is not None:
+            s_v = min(s_v, self._tcp_scale(jac, p_ee, u))
         target = [x * s_v for x in u]
         s_p = self._position_scale(target, q_rad, keepouts)
         if s_p < 1.0:
             target = [x * s_p for x in target]
         out = rate_limit(self.u_prev, target, self.step_max)
         s_hard = self._position_scale(out, q_rad, keepouts)
+        if jac is not None and p_ee is not None:
+            s_hard = min(s_hard, self._tcp_scale(jac, p_ee, out))
         if s_hard < 1.0:
             out = [x * s_hard for x in out]
         self.u_prev = out
         self.last_speed_scale = s_v
         self.last_position_scale = min(s_p, s_hard)
         return out
+
+    def _tcp_scale(
+        self, jac: Sequence[Sequence[float]], p_ee: Sequence[float], u: Sequence[float]
+    ) -> float:
+        cfg = self.config
+        return tcp_speed_scale(jac, p_ee, u, cfg.tcp_speed_max_m_s, cfg.tcp_angular_speed_max_rad_s)
 
     def _position_scale(
         self, u: Sequence[float], q_rad: Sequence[float], keepouts: Sequence[Constraint]

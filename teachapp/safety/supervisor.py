@@ -43,7 +43,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from teachapp.errors import InvalidInputError, SafetyFault
-from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
 from teachapp.recording.records import EventLevel, EventRecord
 from teachapp.robot.backend import RobotCommand, RobotState
 from teachapp.safety.config import SafetyConfig
@@ -105,6 +105,7 @@ class SafetySupervisor:
         self.settle_ticks = math.ceil(config.settle_s / self.period_s - 1e-9)
         """Consecutive valid ticks needed before control resumes after a fault [ticks]."""
         self.limiter = CommandLimiter(desc.arm, config, self.period_s)
+        self._kin = ArmKinematics(desc)  # the TCP's Jacobian for the TCP speed limit
         self._bias = BiasCompensator(config.dead_band_force_n, config.dead_band_torque_nm)
         self._seq_watch = ChangeWatch(config.stale_ticks)
         self._clock_watch = ChangeWatch(config.stale_ticks, monotonic=True)
@@ -213,7 +214,8 @@ class SafetySupervisor:
             measured = []
         if len(measured) == 8 and self.limiter.robot_stopped_meanwhile(measured):
             self.limiter.stop_now()  # e.g. an operator stop: do not ramp down into motion again
-        out = self.limiter.limit(u, q_list)
+        kin = self._kin.update(q)
+        out = self.limiter.limit(u, q_list, (kin.jac_ee_base, kin.p_ee_base_m))
         return RobotCommand(qd_rad_s=np.array(out[:6]), base_v_m_s=out[6], base_omega_rad_s=out[7])
 
     def _reject_command(self, why: str) -> RobotCommand:
