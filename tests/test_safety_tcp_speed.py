@@ -105,7 +105,7 @@ def test_limited_command_keeps_the_tcp_under_its_speed_limits_in_the_world_frame
         s = float(out @ u) / norm_u**2
         np.testing.assert_allclose(out, s * u, atol=1e-9)
         assert 0.0 <= s <= 1.0 + 1e-12
-        speed_u, turn_u = tcp_twist_world_fd(q_arr, base, u)
+        speed_u, _ = tcp_twist_world_fd(q_arr, base, u)
         if s < 1.0 - 1e-9:  # scaled: some bound is reached exactly
             at_tcp = max(speed / FAST.tcp_speed_max_m_s, turn / FAST.tcp_angular_speed_max_rad_s)
             at_box = max(abs(out) / np.array(lim.u_max))

@@ -7,6 +7,7 @@ Example::
     teachapp serve --record pick-demo                   # recording from the start; Ctrl-C ends it
     teachapp serve --robot ur --ur-host 192.168.1.10    # a UR on a table (fixed base)
     teachapp serve --robot ur --ur-host 192.168.1.10 --mir-host 192.168.12.20   # UR on a MiR
+    teachapp serve --robot ur --ur-host 192.168.1.10 --enable-input 3   # hold DI 3 to move
 """
 
 from __future__ import annotations
@@ -56,6 +57,12 @@ def register(app: typer.Typer) -> None:
             "without it the UR is a fixed-base arm.",
         ),
         mir_port: int = typer.Option(9090, "--mir-port", help="The MiR's rosbridge port."),
+        enable_input: int | None = typer.Option(
+            None,
+            "--enable-input",
+            help="UR digital input N (0-7 standard, 8-15 configurable, 16-17 tool) that must be "
+            "held for hand guiding to move the robot; without it the page warns.",
+        ),
         record: str | None = typer.Option(
             None,
             "--record",
@@ -73,7 +80,9 @@ def register(app: typer.Typer) -> None:
         from teachapp.webapp.serve import serve as run
 
         quiet_handshake_failures()  # a port scan is no traceback in the operator's terminal
-        factory, robot_text = _robot(robot, ur_host, payload_kg, mir_host, mir_port)
+        factory, robot_text, notice = _robot(
+            robot, ur_host, payload_kg, mir_host, mir_port, enable_input
+        )
         if record is not None and not record.strip():
             from teachapp.errors import InvalidInputError
 
@@ -90,13 +99,26 @@ def register(app: typer.Typer) -> None:
             robot_text=robot_text,
             fixed_base=robot == "ur" and mir_host is None,
             record=record,
+            robot_notice=notice,
         )
 
 
+NO_ENABLE_INPUT_WARNING = (
+    "⚠ no enabling input: hand guiding moves the robot whenever the force-torque sensor "
+    "measures a force (wire an enabling device to a digital input and pass --enable-input N)"
+)
+
+
 def _robot(
-    robot: str, ur_host: str | None, payload_kg: float, mir_host: str | None, mir_port: int
-) -> tuple[Any, str | None]:
-    """(backend_factory, text) of ``--robot``; (None, None) for the simulator."""
+    robot: str,
+    ur_host: str | None,
+    payload_kg: float,
+    mir_host: str | None,
+    mir_port: int,
+    enable_input: int | None = None,
+) -> tuple[Any, str | None, str]:
+    """(backend_factory, text, notice for the page) of ``--robot``; (None, None, "") for the
+    simulator."""
     from teachapp.errors import InvalidInputError
 
     if not 0 < mir_port <= 65535:
@@ -104,7 +126,9 @@ def _robot(
     if robot == "sim":
         if mir_host is not None:
             raise InvalidInputError("--mir-host needs --robot ur (the simulator has its base)")
-        return None, None
+        if enable_input is not None:
+            raise InvalidInputError("--enable-input needs --robot ur (a digital input of the UR)")
+        return None, None, ""
     if robot != "ur":
         raise InvalidInputError(f"--robot {robot!r}: one of sim, ur")
     if not ur_host:
@@ -112,14 +136,22 @@ def _robot(
     from functools import partial
 
     from teachapp.robot.ur.backend import ur_backend
-    from teachapp.robot.ur.setup import URSetup
+    from teachapp.robot.ur.setup import ENABLE_INPUT_MAX, URSetup
 
-    setup = URSetup(host=ur_host, payload_kg=payload_kg)
+    if enable_input is not None and not 0 <= enable_input <= ENABLE_INPUT_MAX:
+        raise InvalidInputError(
+            f"--enable-input {enable_input}: a digital input 0..{ENABLE_INPUT_MAX} "
+            "(0-7 standard, 8-15 configurable, 16-17 tool)"
+        )
+    setup = URSetup(host=ur_host, payload_kg=payload_kg, enable_input=enable_input)
+    if enable_input is None:
+        notice = NO_ENABLE_INPUT_WARNING
+    else:
+        notice = f"enabling input: digital input {enable_input} (hold it to move the robot)"
     if mir_host is None:
-        return partial(
-            ur_backend, setup
-        ), f"the UR at {ur_host} (fixed base: zones and springs off)"
+        text = f"the UR at {ur_host} (fixed base: zones and springs off)"
+        return partial(ur_backend, setup), text, "fixed base · " + notice
     from teachapp.robot.ur.backend import ur_mir_backend
 
     text = f"the UR at {ur_host} on the MiR at {mir_host}:{mir_port}"
-    return partial(ur_mir_backend, setup, mir_host, mir_port), text
+    return partial(ur_mir_backend, setup, mir_host, mir_port), text, "UR on MiR · " + notice

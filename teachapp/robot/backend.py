@@ -85,6 +85,9 @@ class RobotState:
     """The robot is in a protective stop and ignores motion commands until reset."""
     stop_reason: str = ""
     """Why the protective stop fired (readable), '' when not stopped."""
+    enable_held: bool | None = None
+    """The enabling input (``serve --enable-input N``) is held: the robot may move; False: it
+    is released and the backend commands zero; None: no enabling input is configured."""
     status: RobotStatus = RobotStatus()
     """The robot's own state (real robots; see :class:`RobotStatus`). Whenever its condition is
     not OK, ``protective_stop`` is True too, so the control loop halts on every such state."""

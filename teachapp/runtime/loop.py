@@ -23,7 +23,8 @@ One tick::
 
 Events (``EventRecord.kind``): ``mode`` (zone changes), ``guard`` (a guard engages/releases),
 ``protective_stop`` (raised / reset), ``singular`` (J not invertible), ``halt``, ``params``,
-``waypoint``, ``waypoint_removed``, ``operator_lost`` (the control process's watchdog,
+``waypoint``, ``waypoint_removed``, ``enable_input`` (the enabling input held / released),
+``operator_lost`` (the control process's watchdog,
 :mod:`teachapp.runtime.process`); plus the supervisor's own events (``fault``, ``bias``, …),
 passed through. ``TickRecord.fault`` carries the supervisor's verdict.
 
@@ -58,6 +59,9 @@ if TYPE_CHECKING:  # the safety package may not exist yet; only its API is used
     from teachapp.safety.supervisor import SafetySupervisor
 
 Array = NDArray[np.float64]
+
+ENABLE_EVENT_KIND = "enable_input"
+"""Event kind of a change of the enabling input (held / released)."""
 
 _GUARDS = (
     ("elbow", "elbow_guard_active"),
@@ -94,6 +98,7 @@ class ControlLoop:
         self._prev_mode: str | None = None
         self._prev_guards = {"elbow": False, "wrist": False, "shoulder": False}
         self._prev_stop = False
+        self._prev_enable: bool | None = None
         self._prev_singular = False
         self._R_base_arm = matrix_about_z(desc.mount.mount_yaw_rad)
         self._o_m_base = np.array(desc.mount.anchor_base_m, dtype=float)
@@ -180,8 +185,8 @@ class ControlLoop:
         kin = self.controller.kinematics.update(state.q_rad)
         command, diag = controller_step(kin, wrench, self.controller.gains)
         qd_cmd = command.qd_rad_s  # what the controller asked for (recorded as qd_cmd_rad_s)
-        if not ok or self._halted or state.protective_stop:
-            command = RobotCommand.zero()
+        if not ok or self._halted or state.protective_stop or state.enable_held is False:
+            command = RobotCommand.zero()  # (the enabling input released: hold still too)
         if sup is not None:
             command = sup.limit_command(command, state)
         applied = self.backend.send_command(command)
@@ -267,9 +272,19 @@ class ControlLoop:
                     EventLevel.INFO, "guard", f"{name} guard {verb} ({where})", t_ns=state.t_ns
                 )
                 self._prev_guards[name] = active
+        if state.enable_held != self._prev_enable and state.enable_held is not None:
+            if state.enable_held:
+                text = "enabling input held: hand guiding moves the robot"
+            else:
+                text = "enabling input released: the robot holds still"
+            self._emit(EventLevel.INFO, ENABLE_EVENT_KIND, text, t_ns=state.t_ns)
+        self._prev_enable = state.enable_held
         if state.protective_stop != self._prev_stop:
             if state.protective_stop:
-                text = f"protective stop: {state.stop_reason or 'raised by the robot'}"
+                reason = state.stop_reason or "raised by the robot"
+                if not state.status.ok:
+                    reason = f"[{state.status.condition}] {reason}"
+                text = f"protective stop: {reason}"
                 self._emit(EventLevel.ERROR, "protective_stop", text, t_ns=state.t_ns)
             else:
                 self._emit(EventLevel.INFO, "protective_stop", "protective stop reset", state.t_ns)

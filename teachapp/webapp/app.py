@@ -31,6 +31,7 @@ from teachapp.control.params import ControllerParams
 from teachapp.errors import TeachappError
 from teachapp.geometry.rotation import xyzw_to_wxyz
 from teachapp.recording.records import EventRecord
+from teachapp.runtime.loop import ENABLE_EVENT_KIND
 from teachapp.webapp.access import ControlGate, TokenLike
 from teachapp.webapp.camera import frame_box, set_initial_camera
 from teachapp.webapp.commands import KeyCommands
@@ -103,7 +104,10 @@ class TeachApp:
         replay_host: str = "127.0.0.1",
         liveness_period_s: float = PING_PERIOD_S,
         liveness_deadline_s: float = PONG_DEADLINE_S,
+        robot_notice: str = "",
     ) -> None:
+        """``robot_notice``: a line about the robot the page always shows (StatusPanel)."""
+        self.robot_notice = robot_notice
         self.server = server
         self.session = session
         self.gate = ControlGate(token)
@@ -154,7 +158,7 @@ class TeachApp:
         gui = self.server.gui
         with gui.add_folder("Teach", order=1):
             self.task = gui.add_text("Task name", "", hint="Name of the recording (R)")
-            self.status = StatusPanel(gui)
+            self.status = StatusPanel(gui, notice=self.robot_notice)
             self.commands = KeyCommands(
                 self.server,
                 gui,
@@ -566,6 +570,8 @@ class TeachApp:
                 tick,
                 recording=rec.name if rec is not None else "",
                 n_waypoints=len(self.scene.waypoint_nodes),
+                stop_text=self.session.last_event_text.get("protective_stop", ""),
+                enable_text=self.session.last_event_text.get(ENABLE_EVENT_KIND, ""),
             )
             self.gauges.update(tick, self.session.params)
         if plot:

@@ -46,8 +46,12 @@ def legend_markdown() -> str:
 class StatusPanel:
     """Mode badge, robot state, recording state, waypoint count."""
 
-    def __init__(self, gui: viser.GuiApi) -> None:
+    def __init__(self, gui: viser.GuiApi, notice: str = "") -> None:
+        """``notice``: what the page always shows about the robot (e.g. a real UR without an
+        enabling input: a warning)."""
         self.badge = gui.add_html(self._badge_html("ur"))
+        if notice:
+            gui.add_markdown(notice)
         self.text = gui.add_markdown("starting…")
         self._last = ("", "")
 
@@ -60,10 +64,27 @@ class StatusPanel:
             f'border-radius:10px;background:{colour};color:white;font-weight:600">{label}</div>'
         )
 
-    def update(self, tick: TickRecord | None, *, recording: str, n_waypoints: int) -> None:
+    def update(
+        self,
+        tick: TickRecord | None,
+        *,
+        recording: str,
+        n_waypoints: int,
+        stop_text: str = "",
+        enable_text: str = "",
+    ) -> None:
+        """``stop_text``: the robot's last protective-stop event (what stopped it, e.g. which
+        connection was lost); ``enable_text``: the enabling input's last event."""
         if tick is None:
             return
-        state = "PROTECTIVE STOP — press P to reset" if tick.protective_stop else "running"
+        if tick.protective_stop:
+            state = "PROTECTIVE STOP — press P to reset"
+            if stop_text:
+                state += f"  \n{stop_text}"
+        else:
+            state = "running"
+        if enable_text:
+            state += f"  \n{enable_text}"
         if tick.fault:
             state += f" · fault: {tick.fault}"
         rec = f"● recording → {recording}" if recording else "not recording (R to start)"

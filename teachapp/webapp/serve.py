@@ -112,6 +112,7 @@ def start_teach_server(
     backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
     zero_bias: bool = False,
     liveness_deadline_s: float = PONG_DEADLINE_S,
+    robot_notice: str = "",
 ) -> TeachServer:
     """Start control, the viser server and the view. ``token=True``: generate one; ``None`` or
     ``False``: no token (the first browser that asks holds control; tests only).
@@ -122,7 +123,8 @@ def start_teach_server(
     ``zero_bias``: tare the force-torque sensor once the first reading is in (nobody holds the
     hand yet); the event is :attr:`TeachServer.bias_event`. ``liveness_deadline_s`` [s]: how
     long the holder's browser may take to answer a ping before its hold is dropped
-    (:mod:`teachapp.webapp.liveness`)."""
+    (:mod:`teachapp.webapp.liveness`). ``robot_notice``: a line about the robot the page
+    always shows (e.g. the warning of a UR without an enabling input)."""
     desc = desc or RobotDescription()
     params = params or serve_default_params()
     if token is True:
@@ -153,6 +155,7 @@ def start_teach_server(
             token=tok,
             replay_host=host,
             liveness_deadline_s=liveness_deadline_s,
+            robot_notice=robot_notice,
         )
         # Everything loaded so far (meshes, models) lives as long as the app: move it out of
         # the garbage collector's sight so that full collections stay short (view pauses).
@@ -222,12 +225,14 @@ def serve(
     robot_text: str | None = None,
     fixed_base: bool = False,
     record: str | None = None,
+    robot_notice: str = "",
 ) -> None:
     """Run the teaching page until Ctrl-C or SIGINT (``teachapp serve``); ``backend_factory``
     and its ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator.
     ``fixed_base``: an arm without a mobile base (zones and springs off,
     :attr:`ControllerParams.fixed_base`). ``record``: start recording under that task name at
-    once; Ctrl-C / SIGINT finishes it (the file is complete, not a ``.part``)."""
+    once; Ctrl-C / SIGINT finishes it (the file is complete, not a ``.part``).
+    ``robot_notice``: shown on the page and printed (e.g. no enabling input: a warning)."""
     warning = check_host(host, allow_remote=allow_remote)
     if not 0 <= port <= 65535:
         raise InvalidInputError(f"--port must be in 0..65535, got {port}")
@@ -246,7 +251,10 @@ def serve(
         recordings_dir=recordings_dir,
         zero_bias=zero_bias,
         backend_factory=backend_factory,
+        robot_notice=robot_notice,
     )
+    if robot_notice:
+        print(f"teachapp: {robot_notice}", flush=True)
     if warning:
         print(warning, flush=True)
     if ts.bias_event is not None:

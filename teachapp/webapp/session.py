@@ -55,6 +55,7 @@ from teachapp.runtime.control_protocol import (
     Waypoints,
     ZeroBias,
 )
+from teachapp.runtime.loop import ENABLE_EVENT_KIND
 from teachapp.runtime.process import ControlProcess
 from teachapp.runtime.realtime import JitterStats
 from teachapp.safety.config import SafetyConfig
@@ -171,6 +172,9 @@ class TeachSession:
         self.view = ViewSink(rate_hz=self.rate_hz / spec.forward_every, decimation=1)
         self.recent_events: deque[EventRecord] = deque(maxlen=200)
         """The last events of the control loop (as they arrived here)."""
+        self.last_event_text: dict[str, str] = {}
+        """kind → text of the latest event of the robot's state kinds (protective_stop,
+        enable_input), for the page."""
         self.process = ControlProcess(
             spec, on_tick=self._on_tick, on_event=self._on_event, on_waypoint=self.view.log_waypoint
         )
@@ -188,6 +192,8 @@ class TeachSession:
 
     def _on_event(self, event: EventRecord) -> None:
         self.recent_events.append(event)
+        if event.kind in ("protective_stop", ENABLE_EVENT_KIND):
+            self.last_event_text[event.kind] = event.text
         self.view.log_event(event)
         if event.kind == RECORDING_FAILED:  # the control process halted and let go already
             self._recording_path = None  # (no lock: start_recording may hold it, waiting for

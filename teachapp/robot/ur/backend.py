@@ -16,6 +16,10 @@ Then the control script is uploaded and the FT sensor tared at standstill; the R
 (:attr:`URSetup.watchdog_hz`) is armed by the first command, before the first ``speedJ``: from
 then on a gap of more than 1/f between commands stops the script (reported as program stopped).
 
+With an enabling input (:attr:`URSetup.enable_input`), a command moves the robot only while
+that digital input reads held at the last :meth:`read_state`; otherwise zero joint speeds
+(still feeding the watchdog) and a zero base twist are sent.
+
 Every robot state that is not OK (:func:`teachapp.robot.ur.status.ur_status`: stops, fault,
 reduced mode, program stopped / local mode / freedrive, speed slider; a lost connection; a base
 not ready) is latched: ``protective_stop`` turns True with the reason, commands are zero, and
@@ -119,6 +123,8 @@ class URBackend(RobotBackend):
         self._last_ts = -1.0
         self._seq = 0
         self._base_pose0 = np.zeros(3)
+        self._enable_held = False
+        """The enabling input was held at the last read_state (``setup.enable_input``)."""
         self.version = ""
         """PolyScope version of the connected robot ("5.15.0")."""
 
@@ -170,7 +176,11 @@ class URBackend(RobotBackend):
             q = np.array(rx.getActualQ(), dtype=float)
             qd = np.array(rx.getActualQd(), dtype=float)
             force_arm = np.array(rx.getActualTCPForce(), dtype=float)
+            if self.setup.enable_input is not None:
+                bits = int(rx.getActualDigitalInputBits())
+                self._enable_held = bool((bits >> self.setup.enable_input) & 1)
         except RuntimeError:
+            self._enable_held = False
             connected, ts = False, self._last_ts
             q, qd, force_arm = np.zeros(6), np.zeros(6), np.zeros(6)
         if not connected:
@@ -199,6 +209,7 @@ class URBackend(RobotBackend):
             wrench_seq=self._seq,
             protective_stop=self._latched is not None,
             stop_reason=self._latched.text if self._latched else "",
+            enable_held=None if self.setup.enable_input is None else self._enable_held,
             status=status,
         )
 
@@ -220,6 +231,8 @@ class URBackend(RobotBackend):
             )
         if self._latched is not None:
             return RobotCommand.zero()  # the watchdog is no longer fed: the script stops
+        if self.setup.enable_input is not None and not self._enable_held:
+            qd, v, w = np.zeros(6), 0.0, 0.0  # enabling input released: hold still (fed)
         try:
             if not self._watchdog_armed:
                 # Armed with the first motion command, not at connect: from here on every tick

@@ -10,6 +10,8 @@ from teachapp.errors import RobotError
 
 E_SERIES_RATE_HZ = 500.0
 """RTDE rate of an e-series controller [Hz] (CB3: 125 Hz)."""
+ENABLE_INPUT_MAX = 17
+"""The highest bit of ``actual_digital_input_bits`` (tool input 1)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -33,8 +35,17 @@ class URSetup:
     tcp_tol_rad: float = 0.01
     standstill_rad_s: float = 0.005
     """All |q̇| below this is standstill, for a tare [rad/s]."""
+    enable_input: int | None = None
+    """The enabling input: hand guiding moves the robot only while this digital input is held
+    (bit of ``actual_digital_input_bits``: 0–7 standard, 8–15 configurable, 16–17 tool);
+    None: no enabling input (the page and docs/hardware.md warn)."""
 
     def __post_init__(self) -> None:
+        if self.enable_input is not None and not 0 <= self.enable_input <= ENABLE_INPUT_MAX:
+            raise RobotError(
+                f"--enable-input {self.enable_input}: a digital input 0..{ENABLE_INPUT_MAX} "
+                "(0–7 standard, 8–15 configurable, 16–17 tool)"
+            )
         if not (math.isfinite(self.watchdog_hz) and self.watchdog_hz >= 20.0):
             raise RobotError(f"watchdog_hz must be ≥ 20 Hz, got {self.watchdog_hz}")
 
