@@ -16,7 +16,7 @@ import typer
 
 from teachapp.errors import InvalidInputError
 
-BENCHES: tuple[str, ...] = ("kinematics", "controller", "recording", "web", "safety")
+BENCHES: tuple[str, ...] = ("kinematics", "controller", "recording", "web", "safety", "ur")
 
 
 def register(app: typer.Typer) -> None:
