@@ -21,6 +21,7 @@ import pytest
 
 from teachapp.errors import RobotError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.recording.reader import load_recording
 from teachapp.recording.records import TickRecord
 from teachapp.robot.ur.backend import ur_mir_backend
 from teachapp.robot.ur.setup import URSetup
@@ -60,14 +61,16 @@ def test_pull_beyond_r_o_drives_the_base_and_a_base_pause_halts_both(tmp_path: P
     control script started) takes the EE beyond r_o: MiR-Mode, and the MiR emulator's odometry
     moves (the base is driven over rosbridge). When the MiR leaves ManualControl (injected
     Pause), arm and base halt, the page's event names the base, P is refused while the base is
-    paused, nothing resumes."""
+    paused, nothing resumes; the recording holds the stop with its condition."""
     mir = MirEmulator("--inject", "pause@9")
     try:
         with ur_emulator("--clock", "program", "--hand-wrench=-40,0,0,0,0,0@2-60") as emu:
             ts = _serve(emu.host, mir.port, tmp_path)
+            saved = None
             try:
                 first = ts.session.last_tick()
                 assert first is not None and not first.protective_stop
+                ts.session.start_recording("pull")
                 pose0 = np.array(first.base_pose_world)
                 tick = _wait_tick(
                     ts,
@@ -91,9 +94,12 @@ def test_pull_beyond_r_o_drives_the_base_and_a_base_pause_halts_both(tmp_path: P
                 np.testing.assert_allclose(later.qd_rad_s, np.zeros(6), atol=1e-9)
                 assert abs(later.base_twist_base[0]) < 1e-3
             finally:
-                ts.close()
+                saved = ts.close()
     finally:
         mir.close()
+    assert saved is not None
+    recorded = [e.text for e in load_recording(saved).events if e.kind == "protective_stop"]
+    assert any("[base not ready]" in text and "Pause" in text for text in recorded), recorded
 
 
 def test_losing_the_base_connection_halts_the_arm_and_names_the_base(tmp_path: Path) -> None:
