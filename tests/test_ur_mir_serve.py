@@ -32,6 +32,9 @@ from tests.ur_emulator_helpers import REPO, ur_emulator
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 
 
+NOTICE = "UR on MiR · enabling input: none (a test)"
+
+
 def _serve(ur_host: str, mir_port: int, tmp_path: Path) -> TeachServer:
     return start_teach_server(
         desc=RobotDescription.named("ur10e"),
@@ -39,6 +42,7 @@ def _serve(ur_host: str, mir_port: int, tmp_path: Path) -> TeachServer:
         recordings_dir=tmp_path,
         token=None,
         backend_factory=partial(ur_mir_backend, URSetup(host=ur_host), "127.0.0.1", mir_port),
+        robot_notice=NOTICE,
     )
 
 
@@ -104,8 +108,8 @@ def test_pull_beyond_r_o_drives_the_base_and_a_base_pause_halts_both(tmp_path: P
 
 def test_losing_the_base_connection_halts_the_arm_and_names_the_base(tmp_path: Path) -> None:
     """The MiR emulator drops every connection (as a lost network would): the loop halts, the
-    event says the base connection was lost and the arm was stopped, the UR emulator's arm
-    comes to rest, and P asks for a restart."""
+    event and the page's status say the base connection was lost and the arm was stopped, the
+    UR emulator's arm comes to rest, and P asks for a restart."""
     mir = MirEmulator("--inject", "drop@4")
     try:
         with ur_emulator() as emu:
@@ -117,6 +121,13 @@ def test_losing_the_base_connection_halts_the_arm_and_names_the_base(tmp_path: P
                 assert "arm is stopped too" in texts[-1]
                 with pytest.raises(RobotError, match="restart teachapp"):
                     ts.session.reset_protective_stop()
+                deadline = time.monotonic() + 5.0  # the page's view thread draws the stop
+                while "connection to the base lost" not in ts.app.status.text.content:
+                    assert time.monotonic() < deadline, ts.app.status.text.content
+                    time.sleep(0.05)
+                assert "PROTECTIVE STOP" in ts.app.status.text.content
+                assert ts.app.status.notice is not None
+                assert ts.app.status.notice.content == NOTICE
                 tick = _wait_tick(ts, lambda t: float(np.abs(t.qd_rad_s).max()) < 1e-9, 5.0)
                 assert tick.protective_stop
             finally:

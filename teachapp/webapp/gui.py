@@ -50,8 +50,7 @@ class StatusPanel:
         """``notice``: what the page always shows about the robot (e.g. a real UR without an
         enabling input: a warning)."""
         self.badge = gui.add_html(self._badge_html("ur"))
-        if notice:
-            gui.add_markdown(notice)
+        self.notice = gui.add_markdown(notice) if notice else None
         self.text = gui.add_markdown("starting…")
         self._last = ("", "")
 
