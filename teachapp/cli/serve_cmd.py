@@ -69,10 +69,12 @@ def register(app: typer.Typer) -> None:
             help="Start recording NAME at once; Ctrl-C (or SIGINT) finishes the recording.",
         ),
     ) -> None:
-        """Start the controller on the simulated robot and the teaching page; prints the URL
-        and the control token. Keys on the page: W waypoint, R record, U undo, Space stop,
-        P reset protective stop. The guards use the 'barrier' profile unless --params sets
+        """Start the controller on the simulated robot (or a UR with --robot ur, on a MiR with
+        --mir-host) and the teaching page; prints the URL and the control token. Keys on the
+        page: W waypoint, R record, U undo, Space stop, P reset protective stop (Space and P
+        are not safety functions). The guards use the 'barrier' profile unless --params sets
         guard_profile; the force-torque sensor is tared at start unless --no-zero-bias.
+        --record NAME records from the start; Ctrl-C or SIGINT finishes the file.
 
         Example: teachapp serve --port 8080 --recordings recordings/
         """
