@@ -49,7 +49,11 @@ def _serve(ur_host: str, mir_port: int, tmp_path: Path) -> TeachServer:
 def _wait_tick(ts: TeachServer, done: Callable[[TickRecord], bool], timeout_s: float) -> TickRecord:
     deadline = time.monotonic() + timeout_s
     while True:
-        tick = ts.session.last_tick()
+        try:
+            tick = ts.session.last_tick()
+        except RobotError:  # the control process answers late while ur_rtde blocks (a drop)
+            assert time.monotonic() < deadline
+            continue
         if tick is not None and done(tick):
             return tick
         assert time.monotonic() < deadline, f"timed out; last tick {tick}"
@@ -130,6 +134,44 @@ def test_losing_the_base_connection_halts_the_arm_and_names_the_base(tmp_path: P
                 assert ts.app.status.notice.content == NOTICE
                 tick = _wait_tick(ts, lambda t: float(np.abs(t.qd_rad_s).max()) < 1e-9, 5.0)
                 assert tick.protective_stop
+            finally:
+                ts.close()
+    finally:
+        mir.close()
+
+
+def test_losing_the_arm_connection_stops_the_driven_base_and_names_the_arm(
+    tmp_path: Path,
+) -> None:
+    """While a pull beyond r_o drives the base, the UR emulator drops every connection: the
+    loop halts, the text names the arm and says the base was stopped too, and the base (still
+    connected) comes to rest at zero twist."""
+    mir = MirEmulator()
+    try:
+        with ur_emulator(
+            "--clock",
+            "program",
+            "--hand-wrench=-40,0,0,0,0,0@2-60",
+            "--inject",
+            "connection-drop@7",
+        ) as emu:
+            ts = _serve(emu.host, mir.port, tmp_path)
+            try:
+                speeds: list[float] = []
+
+                def moving_or_stopped(t: TickRecord) -> bool:
+                    speeds.append(abs(float(t.base_twist_base[0])))
+                    return t.protective_stop
+
+                _wait_tick(ts, moving_or_stopped, 30.0)
+                assert max(speeds) > 0.01, "the pull must drive the base before the drop"
+                arm_lost = f"connection to the UR arm at {emu.host} lost"
+                deadline = time.monotonic() + 5.0  # named even if the base looked lost first
+                while not any(arm_lost in text for text in _stop_texts(ts)):
+                    assert time.monotonic() < deadline, _stop_texts(ts)
+                    time.sleep(0.05)
+                assert "the base is stopped too" in _stop_texts(ts)[-1]
+                _wait_tick(ts, lambda t: abs(float(t.base_twist_base[0])) < 1e-6, 5.0)
             finally:
                 ts.close()
     finally:

@@ -22,7 +22,8 @@ One tick::
         ─▶ backend.send_command ─▶ TickRecord + EventRecords ─▶ every sink
 
 Events (``EventRecord.kind``): ``mode`` (zone changes), ``guard`` (a guard engages/releases),
-``protective_stop`` (raised / reset), ``singular`` (J not invertible), ``halt``, ``params``,
+``protective_stop`` (raised / reset, and again when the reason grows while stopped, e.g. a
+second connection lost), ``singular`` (J not invertible), ``halt``, ``params``,
 ``waypoint``, ``waypoint_removed``, ``enable_input`` (the enabling input held / released),
 ``operator_lost`` (the control process's watchdog,
 :mod:`teachapp.runtime.process`); plus the supervisor's own events (``fault``, ``bias``, …),
@@ -99,6 +100,7 @@ class ControlLoop:
         self._prev_guards = {"elbow": False, "wrist": False, "shoulder": False}
         self._prev_stop = False
         self._prev_enable: bool | None = None
+        self._prev_reason = ""
         self._prev_singular = False
         self._R_base_arm = matrix_about_z(desc.mount.mount_yaw_rad)
         self._o_m_base = np.array(desc.mount.anchor_base_m, dtype=float)
@@ -279,7 +281,8 @@ class ControlLoop:
                 text = "enabling input released: the robot holds still"
             self._emit(EventLevel.INFO, ENABLE_EVENT_KIND, text, t_ns=state.t_ns)
         self._prev_enable = state.enable_held
-        if state.protective_stop != self._prev_stop:
+        renamed = state.protective_stop and state.stop_reason != self._prev_reason
+        if state.protective_stop != self._prev_stop or (self._prev_stop and renamed):
             if state.protective_stop:
                 reason = state.stop_reason or "raised by the robot"
                 if not state.status.ok:
@@ -289,6 +292,7 @@ class ControlLoop:
             else:
                 self._emit(EventLevel.INFO, "protective_stop", "protective stop reset", state.t_ns)
             self._prev_stop = state.protective_stop
+        self._prev_reason = state.stop_reason
         if diag.jacobian_singular != self._prev_singular:
             if diag.jacobian_singular:
                 text = "Jacobian not invertible: zero joint rates commanded"

@@ -118,6 +118,8 @@ class URBackend(RobotBackend):
         self._ctl: Any = None
         self._watchdog_armed = False
         self._latched: RobotStatus | None = None
+        self._lost: set[str] = set()
+        """The links lost since connect ("arm", "base"): only a restart recovers them."""
         self._latched_at_s = 0.0
         self._speed_ref = 1.0
         self._last_ts = -1.0
@@ -138,6 +140,7 @@ class URBackend(RobotBackend):
         if self._ctl is not None:
             return
         host, setup = self.setup.host, self.setup
+        self._lost = set()
         try:
             self._db = open_dashboard(host)
             major, self.version = polyscope_major(self._db.polyscopeVersion())
@@ -184,12 +187,7 @@ class URBackend(RobotBackend):
             connected, ts = False, self._last_ts
             q, qd, force_arm = np.zeros(6), np.zeros(6), np.zeros(6)
         if not connected:
-            self._latch(
-                RobotStatus(
-                    RobotCondition.CONNECTION_LOST,
-                    f"connection to the UR arm at {self.setup.host} lost; the base is stopped too",
-                )
-            )
+            self._lose_arm()
         else:
             self._latch(self._live_status(need_program=True))
         if ts != self._last_ts:
@@ -223,12 +221,7 @@ class URBackend(RobotBackend):
         if self._latched is None and not self._link_up():
             # Checked every tick: ur_rtde 1.6.5 can crash in speedJ while its receive thread
             # replaces a dropped connection.
-            self._latch(
-                RobotStatus(
-                    RobotCondition.CONNECTION_LOST,
-                    f"connection to the UR arm at {self.setup.host} lost; the base is stopped too",
-                )
-            )
+            self._lose_arm()
         if self._latched is not None:
             return RobotCommand.zero()  # the watchdog is no longer fed: the script stops
         if self.setup.enable_input is not None and not self._enable_held:
@@ -241,7 +234,7 @@ class URBackend(RobotBackend):
                 self._watchdog_armed = True
             self._ctl.speedJ(qd.tolist(), self.setup.speedj_accel_rad_s2, self.period_s)
         except RuntimeError as exc:
-            self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, f"UR arm: {exc}"))
+            self._lose_arm(f" ({exc})")
             return RobotCommand.zero()
         if self.base is None:
             return RobotCommand(qd_rad_s=qd)
@@ -261,12 +254,9 @@ class URBackend(RobotBackend):
 
     def _link_up(self) -> bool:
         """The arm's RTDE links are up (ur_rtde's commands block on a dead link)."""
-        lost = self._latched is not None and (
-            self._latched.condition is RobotCondition.CONNECTION_LOST
-        )
         try:
             return (
-                not lost
+                "arm" not in self._lost
                 and self._ctl is not None
                 and self._rx is not None
                 and bool(self._rx.isConnected())
@@ -279,7 +269,7 @@ class URBackend(RobotBackend):
         """Recover after the operator confirmed (P); raises RobotError saying what is missing."""
         if self._latched is None:
             return
-        if self._latched.condition is RobotCondition.CONNECTION_LOST or self._rx is None:
+        if self._lost or self._rx is None:
             raise RobotError(f"{self._latched.text}: restart teachapp")
         live = self._live_status(need_program=False)
         if live.condition is RobotCondition.PROTECTIVE_STOP:
@@ -392,6 +382,27 @@ class URBackend(RobotBackend):
         self._latched_at_s = time.monotonic()
         self.stop()  # once: speedStop (if the script still runs) and a zero base twist
 
+    def _lose_arm(self, detail: str = "") -> None:
+        self._lose(
+            "arm",
+            f"connection to the UR arm at {self.setup.host} lost{detail}; the base is stopped too",
+        )
+
+    def _lose(self, link: str, text: str) -> None:
+        """A lost connection ("arm" or "base"): latched like any state, and named even when
+        something else was latched first (a stalled process can make the other link look
+        lost first: the text then names both)."""
+        if link in self._lost:
+            return
+        self._lost.add(link)
+        latched = self._latched
+        if latched is None:
+            self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, text))
+        else:
+            self._latched = RobotStatus(
+                latched.condition, f"{latched.text}; {text}", latched.speed_scaling
+            )
+
     def _check_base_resumable(self) -> None:
         """Raise RobotError unless the base (if any) is connected and ready now."""
         if self.base is None:
@@ -407,11 +418,9 @@ class URBackend(RobotBackend):
             return self._base_pose0.copy(), np.zeros(2)
         reading = self.base.read()
         if not reading.connected:
-            self._latch(
-                RobotStatus(
-                    RobotCondition.CONNECTION_LOST,
-                    f"connection to the base lost ({reading.state_text}); the arm is stopped too",
-                )
+            self._lose(
+                "base",
+                f"connection to the base lost ({reading.state_text}); the arm is stopped too",
             )
         elif not reading.ready:
             self._latch(
