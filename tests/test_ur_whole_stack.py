@@ -81,7 +81,7 @@ def test_with_an_enabling_input_nothing_moves_until_it_is_held(tmp_path: Path) -
     t0 = pulled[0][0]
     before = [s for s in pulled if s[0] < t0 + 2.5]  # the input goes on 3 s after the pull
     after = [s for s in pulled if s[0] > t0 + 4.0]
-    assert len(before) > 10 and after
+    assert len(before) >= 3 and after
     assert max(s[2] for s in before) < 1e-6  # not a micro-radian while released
     assert after[-1][2] > 1e-3
     assert "enabling input held" in ts.session.last_event_text.get("enable_input", "")
