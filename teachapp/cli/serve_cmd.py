@@ -6,6 +6,10 @@ Example::
     teachapp serve --params my_params.toml --no-zero-bias
     teachapp serve --ros2 --zenoh-connect tcp/192.168.1.10:7447   # topics on ROS 2 (docs/ros2.md)
     teachapp serve --foxglove    # live in the Foxglove app: ws://127.0.0.1:8765 (docs/foxglove.md)
+    teachapp serve --record pick-demo                   # recording from the start; Ctrl-C ends it
+    teachapp serve --robot ur --ur-host 192.168.1.10    # a UR on a table (fixed base)
+    teachapp serve --robot ur --ur-host 192.168.1.10 --mir-host 192.168.12.20   # UR on a MiR
+    teachapp serve --robot ur --ur-host 192.168.1.10 --enable-input 3   # hold DI 3 to move
 """
 
 from __future__ import annotations
@@ -68,11 +72,31 @@ def register(app: typer.Typer) -> None:
             help="Publish the live topics to the Foxglove app on this port (8765 if none given; "
             "loopback unless --allow-remote; docs/foxglove.md).",
         ),
+        mir_host: str | None = typer.Option(
+            None,
+            "--mir-host",
+            help="MiR base address (rosbridge): the UR on the base (zones and springs on); "
+            "without it the UR is a fixed-base arm.",
+        ),
+        mir_port: int = typer.Option(9090, "--mir-port", help="The MiR's rosbridge port."),
+        enable_input: int | None = typer.Option(
+            None,
+            "--enable-input",
+            help="UR digital input N (0-7 standard, 8-15 configurable, 16-17 tool) that must be "
+            "held for hand guiding to move the robot; without it the page warns.",
+        ),
+        record: str | None = typer.Option(
+            None,
+            "--record",
+            help="Start recording NAME at once; Ctrl-C (or SIGINT) finishes the recording.",
+        ),
     ) -> None:
-        """Start the controller on the simulated robot and the teaching page; prints the URL
-        and the control token. Keys on the page: W waypoint, R record, U undo, Space stop,
-        P reset protective stop. The guards use the 'barrier' profile unless --params sets
+        """Start the controller on the simulated robot (or a UR with --robot ur, on a MiR with
+        --mir-host) and the teaching page; prints the URL and the control token. Keys on the
+        page: W waypoint, R record, U undo, Space stop, P reset protective stop (Space and P
+        are not safety functions). The guards use the 'barrier' profile unless --params sets
         guard_profile; the force-torque sensor is tared at start unless --no-zero-bias.
+        --record NAME records from the start; Ctrl-C or SIGINT finishes the file.
 
         Example: teachapp serve --port 8080 --recordings recordings/
         """
@@ -80,7 +104,13 @@ def register(app: typer.Typer) -> None:
         from teachapp.webapp.serve import serve as run
 
         quiet_handshake_failures()  # a port scan is no traceback in the operator's terminal
-        factory, robot_text = _robot(robot, ur_host, payload_kg)
+        factory, robot_text, notice = _robot(
+            robot, ur_host, payload_kg, mir_host, mir_port, enable_input
+        )
+        if record is not None and not record.strip():
+            from teachapp.errors import InvalidInputError
+
+            raise InvalidInputError("--record NAME: the name is empty")
         ros2_options = _ros2(ros2, ros_domain_id, zenoh_connect, allow_remote)
         foxglove_options = _foxglove(foxglove, allow_remote)
         run(
@@ -95,6 +125,9 @@ def register(app: typer.Typer) -> None:
             robot_text=robot_text,
             ros2=ros2_options,
             foxglove=foxglove_options,
+            fixed_base=robot == "ur" and mir_host is None,
+            record=record,
+            robot_notice=notice,
         )
 
 
@@ -125,12 +158,32 @@ def _ros2(on: bool, domain_id: int, connect: str | None, allow_remote: bool) -> 
     )
 
 
-def _robot(robot: str, ur_host: str | None, payload_kg: float) -> tuple[Any, str | None]:
-    """(backend_factory, text) of ``--robot``; (None, None) for the simulator."""
+NO_ENABLE_INPUT_WARNING = (
+    "⚠ no enabling input: hand guiding moves the robot whenever the force-torque sensor "
+    "measures a force (wire an enabling device to a digital input and pass --enable-input N)"
+)
+
+
+def _robot(
+    robot: str,
+    ur_host: str | None,
+    payload_kg: float,
+    mir_host: str | None,
+    mir_port: int,
+    enable_input: int | None = None,
+) -> tuple[Any, str | None, str]:
+    """(backend_factory, text, notice for the page) of ``--robot``; (None, None, "") for the
+    simulator."""
     from teachapp.errors import InvalidInputError
 
+    if not 0 < mir_port <= 65535:
+        raise InvalidInputError(f"--mir-port {mir_port}: must be 1..65535")
     if robot == "sim":
-        return None, None
+        if mir_host is not None:
+            raise InvalidInputError("--mir-host needs --robot ur (the simulator has its base)")
+        if enable_input is not None:
+            raise InvalidInputError("--enable-input needs --robot ur (a digital input of the UR)")
+        return None, None, ""
     if robot != "ur":
         raise InvalidInputError(f"--robot {robot!r}: one of sim, ur")
     if not ur_host:
@@ -138,6 +191,22 @@ def _robot(robot: str, ur_host: str | None, payload_kg: float) -> tuple[Any, str
     from functools import partial
 
     from teachapp.robot.ur.backend import ur_backend
-    from teachapp.robot.ur.setup import URSetup
+    from teachapp.robot.ur.setup import ENABLE_INPUT_MAX, URSetup
 
-    return partial(ur_backend, URSetup(host=ur_host, payload_kg=payload_kg)), f"the UR at {ur_host}"
+    if enable_input is not None and not 0 <= enable_input <= ENABLE_INPUT_MAX:
+        raise InvalidInputError(
+            f"--enable-input {enable_input}: a digital input 0..{ENABLE_INPUT_MAX} "
+            "(0-7 standard, 8-15 configurable, 16-17 tool)"
+        )
+    setup = URSetup(host=ur_host, payload_kg=payload_kg, enable_input=enable_input)
+    if enable_input is None:
+        notice = NO_ENABLE_INPUT_WARNING
+    else:
+        notice = f"enabling input: digital input {enable_input} (hold it to move the robot)"
+    if mir_host is None:
+        text = f"the UR at {ur_host} (fixed base: zones and springs off)"
+        return partial(ur_backend, setup), text, "fixed base · " + notice
+    from teachapp.robot.ur.backend import ur_mir_backend
+
+    text = f"the UR at {ur_host} on the MiR at {mir_host}:{mir_port}"
+    return partial(ur_mir_backend, setup, mir_host, mir_port), text, "UR on MiR · " + notice

@@ -117,6 +117,7 @@ def start_teach_server(
     backend_factory: Callable[[RobotDescription], RobotBackend] | None = None,
     zero_bias: bool = False,
     liveness_deadline_s: float = PONG_DEADLINE_S,
+    robot_notice: str = "",
 ) -> TeachServer:
     """Start control, the viser server and the view. ``token=True``: generate one; ``None`` or
     ``False``: no token (the first browser that asks holds control; tests only).
@@ -127,7 +128,8 @@ def start_teach_server(
     ``zero_bias``: tare the force-torque sensor once the first reading is in (nobody holds the
     hand yet); the event is :attr:`TeachServer.bias_event`. ``liveness_deadline_s`` [s]: how
     long the holder's browser may take to answer a ping before its hold is dropped
-    (:mod:`teachapp.webapp.liveness`)."""
+    (:mod:`teachapp.webapp.liveness`). ``robot_notice``: a line about the robot the page
+    always shows (e.g. the warning of a UR without an enabling input)."""
     desc = desc or RobotDescription()
     params = params or serve_default_params()
     if token is True:
@@ -158,6 +160,7 @@ def start_teach_server(
             token=tok,
             replay_host=host,
             liveness_deadline_s=liveness_deadline_s,
+            robot_notice=robot_notice,
         )
         # Everything loaded so far (meshes, models) lives as long as the app: move it out of
         # the garbage collector's sight so that full collections stay short (view pauses).
@@ -227,9 +230,16 @@ def serve(
     robot_text: str | None = None,
     ros2: ZenohOptions | None = None,
     foxglove: FoxgloveOptions | None = None,
+    fixed_base: bool = False,
+    record: str | None = None,
+    robot_notice: str = "",
 ) -> None:
-    """Run the teaching page until Ctrl-C (``teachapp serve``); ``backend_factory`` and its
-    ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator;
+    """Run the teaching page until Ctrl-C or SIGINT (``teachapp serve``); ``backend_factory``
+    and its ``robot_text`` (e.g. "UR at 192.168.1.10") for a real robot, default the simulator.
+    ``fixed_base``: an arm without a mobile base (zones and springs off,
+    :attr:`ControllerParams.fixed_base`). ``record``: start recording under that task name at
+    once; Ctrl-C / SIGINT finishes it (the file is complete, not a ``.part``).
+    ``robot_notice``: shown on the page and printed (e.g. no enabling input: a warning).
     ``ros2``: publish the live topics on ROS 2 over Zenoh, ``foxglove``: to the Foxglove app
     (:mod:`teachapp.live`)."""
     warning = check_host(host, allow_remote=allow_remote)
@@ -237,6 +247,8 @@ def serve(
         raise InvalidInputError(f"--port must be in 0..65535, got {port}")
     desc = RobotDescription.named(model)
     params, profile_from = serve_params(params_path)
+    if fixed_base and not params.fixed_base:
+        params = params.model_copy(update={"fixed_base": True})
     robot = robot_text or f"the simulated {desc.arm.name}"
     print(f"teachapp: starting {robot} under the controller …", flush=True)
     print(f"teachapp: {guard_profile_text(params, profile_from, params_path)}", flush=True)
@@ -264,6 +276,7 @@ def serve(
             recordings_dir=recordings_dir,
             zero_bias=zero_bias,
             backend_factory=backend_factory,
+            robot_notice=robot_notice,
         )
     except BaseException:
         for live in (transport, fox):
@@ -276,6 +289,8 @@ def serve(
     if fox is not None:
         ts.session.add_live_transport(fox)
         print(f"teachapp: {foxglove_text(fox, ts.session.forwarded_rate_hz)}", flush=True)
+    if robot_notice:
+        print(f"teachapp: {robot_notice}", flush=True)
     if warning:
         print(warning, flush=True)
     if ts.bias_event is not None:
@@ -294,9 +309,12 @@ def serve(
     print(f"teachapp: control loop at {ts.session.rate_hz:g} Hz, {ts.session.realtime_priority}")
     for part in leftovers:
         print(f"teachapp: unfinished recording {part.name}: recover it from the page", flush=True)
-    print("teachapp: Ctrl-C to stop", flush=True)
     stop = threading.Event()
     try:
+        if record is not None:
+            started = ts.session.start_recording(task=record)
+            print(f"teachapp: recording → {started}  (Ctrl-C finishes it)", flush=True)
+        print("teachapp: Ctrl-C to stop", flush=True)
         while not stop.wait(0.5):
             if ts.session.error is not None:  # the robot is not under control any more
                 raise RobotError(

@@ -16,6 +16,10 @@ Then the control script is uploaded and the FT sensor tared at standstill; the R
 (:attr:`URSetup.watchdog_hz`) is armed by the first command, before the first ``speedJ``: from
 then on a gap of more than 1/f between commands stops the script (reported as program stopped).
 
+With an enabling input (:attr:`URSetup.enable_input`), a command moves the robot only while
+that digital input reads held at the last :meth:`read_state`; otherwise zero joint speeds
+(still feeding the watchdog) and a zero base twist are sent.
+
 Every robot state that is not OK (:func:`teachapp.robot.ur.status.ur_status`: stops, fault,
 reduced mode, program stopped / local mode / freedrive, speed slider; a lost connection; a base
 not ready) is latched: ``protective_stop`` turns True with the reason, commands are zero, and
@@ -114,11 +118,15 @@ class URBackend(RobotBackend):
         self._ctl: Any = None
         self._watchdog_armed = False
         self._latched: RobotStatus | None = None
+        self._lost: set[str] = set()
+        """The links lost since connect ("arm", "base"): only a restart recovers them."""
         self._latched_at_s = 0.0
         self._speed_ref = 1.0
         self._last_ts = -1.0
         self._seq = 0
         self._base_pose0 = np.zeros(3)
+        self._enable_held = False
+        """The enabling input was held at the last read_state (``setup.enable_input``)."""
         self.version = ""
         """PolyScope version of the connected robot ("5.15.0")."""
 
@@ -132,6 +140,7 @@ class URBackend(RobotBackend):
         if self._ctl is not None:
             return
         host, setup = self.setup.host, self.setup
+        self._lost = set()
         try:
             self._db = open_dashboard(host)
             major, self.version = polyscope_major(self._db.polyscopeVersion())
@@ -170,16 +179,15 @@ class URBackend(RobotBackend):
             q = np.array(rx.getActualQ(), dtype=float)
             qd = np.array(rx.getActualQd(), dtype=float)
             force_arm = np.array(rx.getActualTCPForce(), dtype=float)
+            if self.setup.enable_input is not None:
+                bits = int(rx.getActualDigitalInputBits())
+                self._enable_held = bool((bits >> self.setup.enable_input) & 1)
         except RuntimeError:
+            self._enable_held = False
             connected, ts = False, self._last_ts
             q, qd, force_arm = np.zeros(6), np.zeros(6), np.zeros(6)
         if not connected:
-            self._latch(
-                RobotStatus(
-                    RobotCondition.CONNECTION_LOST,
-                    f"connection to the UR arm at {self.setup.host} lost",
-                )
-            )
+            self._lose_arm()
         else:
             self._latch(self._live_status(need_program=True))
         if ts != self._last_ts:
@@ -199,6 +207,7 @@ class URBackend(RobotBackend):
             wrench_seq=self._seq,
             protective_stop=self._latched is not None,
             stop_reason=self._latched.text if self._latched else "",
+            enable_held=None if self.setup.enable_input is None else self._enable_held,
             status=status,
         )
 
@@ -212,14 +221,11 @@ class URBackend(RobotBackend):
         if self._latched is None and not self._link_up():
             # Checked every tick: ur_rtde 1.6.5 can crash in speedJ while its receive thread
             # replaces a dropped connection.
-            self._latch(
-                RobotStatus(
-                    RobotCondition.CONNECTION_LOST,
-                    f"connection to the UR arm at {self.setup.host} lost",
-                )
-            )
+            self._lose_arm()
         if self._latched is not None:
             return RobotCommand.zero()  # the watchdog is no longer fed: the script stops
+        if self.setup.enable_input is not None and not self._enable_held:
+            qd, v, w = np.zeros(6), 0.0, 0.0  # enabling input released: hold still (fed)
         try:
             if not self._watchdog_armed:
                 # Armed with the first motion command, not at connect: from here on every tick
@@ -228,7 +234,7 @@ class URBackend(RobotBackend):
                 self._watchdog_armed = True
             self._ctl.speedJ(qd.tolist(), self.setup.speedj_accel_rad_s2, self.period_s)
         except RuntimeError as exc:
-            self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, f"UR arm: {exc}"))
+            self._lose_arm(f" ({exc})")
             return RobotCommand.zero()
         if self.base is None:
             return RobotCommand(qd_rad_s=qd)
@@ -248,12 +254,9 @@ class URBackend(RobotBackend):
 
     def _link_up(self) -> bool:
         """The arm's RTDE links are up (ur_rtde's commands block on a dead link)."""
-        lost = self._latched is not None and (
-            self._latched.condition is RobotCondition.CONNECTION_LOST
-        )
         try:
             return (
-                not lost
+                "arm" not in self._lost
                 and self._ctl is not None
                 and self._rx is not None
                 and bool(self._rx.isConnected())
@@ -266,10 +269,8 @@ class URBackend(RobotBackend):
         """Recover after the operator confirmed (P); raises RobotError saying what is missing."""
         if self._latched is None:
             return
-        if self._latched.condition is RobotCondition.CONNECTION_LOST or self._rx is None:
-            raise RobotError(
-                f"the connection to the UR at {self.setup.host} was lost: restart teachapp"
-            )
+        if self._lost or self._rx is None:
+            raise RobotError(f"{self._latched.text}: restart teachapp")
         live = self._live_status(need_program=False)
         if live.condition is RobotCondition.PROTECTIVE_STOP:
             waited = time.monotonic() - self._latched_at_s
@@ -283,6 +284,7 @@ class URBackend(RobotBackend):
             live = self._wait_status(lambda s: s.condition is not RobotCondition.PROTECTIVE_STOP)
         if not live.ok:
             raise RobotError(f"cannot resume: {live.text}")
+        self._check_base_resumable()
         if not self._db.isInRemoteControl():
             raise RobotError("cannot resume: the UR is in local control (switch to remote)")
         if not self._ctl.reuploadScript():
@@ -380,16 +382,51 @@ class URBackend(RobotBackend):
         self._latched_at_s = time.monotonic()
         self.stop()  # once: speedStop (if the script still runs) and a zero base twist
 
+    def _lose_arm(self, detail: str = "") -> None:
+        self._lose(
+            "arm",
+            f"connection to the UR arm at {self.setup.host} lost{detail}; the base is stopped too",
+        )
+
+    def _lose(self, link: str, text: str) -> None:
+        """A lost connection ("arm" or "base"): latched like any state, and named even when
+        something else was latched first (a stalled process can make the other link look
+        lost first: the text then names both)."""
+        if link in self._lost:
+            return
+        self._lost.add(link)
+        latched = self._latched
+        if latched is None:
+            self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, text))
+        else:
+            self._latched = RobotStatus(
+                latched.condition, f"{latched.text}; {text}", latched.speed_scaling
+            )
+
+    def _check_base_resumable(self) -> None:
+        """Raise RobotError unless the base (if any) is connected and ready now."""
+        if self.base is None:
+            return
+        reading = self.base.read()
+        if not reading.connected:
+            raise RobotError(f"cannot resume: the base is not connected ({reading.state_text})")
+        if not reading.ready:
+            raise RobotError(f"cannot resume: the base is not ready: {reading.state_text}")
+
     def _read_base(self) -> tuple[Array, Array]:
         if self.base is None:
             return self._base_pose0.copy(), np.zeros(2)
         reading = self.base.read()
         if not reading.connected:
-            self._latch(RobotStatus(RobotCondition.CONNECTION_LOST, "connection to the base lost"))
+            self._lose(
+                "base",
+                f"connection to the base lost ({reading.state_text}); the arm is stopped too",
+            )
         elif not reading.ready:
             self._latch(
                 RobotStatus(
-                    RobotCondition.BASE_NOT_READY, f"the base is not ready: {reading.state_text}"
+                    RobotCondition.BASE_NOT_READY,
+                    f"the base is not ready: {reading.state_text}; the arm is stopped too",
                 )
             )
         return np.array(reading.pose_world, dtype=float), np.array(
@@ -401,3 +438,14 @@ def ur_backend(setup: URSetup, desc: RobotDescription) -> URBackend:
     """A fixed-base :class:`URBackend`: picklable as ``functools.partial(ur_backend, setup)``,
     the ``backend_factory`` the control process calls with the description."""
     return URBackend(desc, setup)
+
+
+def ur_mir_backend(
+    setup: URSetup, mir_host: str, mir_port: int, desc: RobotDescription
+) -> URBackend:
+    """A :class:`URBackend` with a MiR base over rosbridge at ``mir_host:mir_port``: picklable
+    as ``functools.partial(ur_mir_backend, setup, mir_host, mir_port)``; the base is built in
+    the control process (its threads and socket live there)."""
+    from teachapp.robot.mir.base import MirBase
+
+    return URBackend(desc, setup, base=MirBase(mir_host, mir_port))
