@@ -117,7 +117,7 @@ def test_the_index_is_a_field_of_the_file(taught: Path) -> None:
         ("teachapp_msgs/msg/WaypointRemoval", 2),
         ("teachapp_msgs/msg/WaypointRemoval", 3),
     ]
-    assert load_recording(taught).metadata["teachapp.session"]["format_version"] == "2"
+    assert load_recording(taught).metadata["teachapp.session"]["format_version"] == "3"
 
 
 def test_every_consumer_agrees_on_a_new_file(taught: Path, tmp_path: Path) -> None:

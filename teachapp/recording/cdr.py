@@ -145,6 +145,10 @@ class CdrReader:
         self._pos = end
         return view
 
+    def remaining(self) -> int:
+        """Bytes left after the fields read so far."""
+        return len(self._data) - self._pos
+
     def bool(self) -> bool:
         return self._take(1)[0] != 0
 

@@ -28,9 +28,12 @@ from teachapp.recording.cdr import (
     CdrWriter,
 )
 from teachapp.recording.records import (
+    NO_ACTION,
+    ActionKind,
     EventLevel,
     EventRecord,
     TickRecord,
+    WaypointAction,
     WaypointRecord,
 )
 from teachapp.recording.topics import FRAME_ARM_BASE, FRAME_BASE, FRAME_WORLD
@@ -190,6 +193,7 @@ def encode_controller_state(t_ns: int, tick: TickRecord) -> bytes:
         tick.wrench_shoulder_base,
     ):
         w.float64s(wrench.tolist())
+    w.bool(tick.gripper_closed)
     return w.data()
 
 
@@ -213,6 +217,12 @@ def encode_waypoint(wp: WaypointRecord) -> bytes:
     w.float64s(np.asarray(wp.tcp_position_arm_m, dtype=float).tolist())
     w.float64s(np.asarray(wp.tcp_rotvec_arm_rad, dtype=float).tolist())
     w.float64s(np.asarray(wp.base_pose_world, dtype=float).tolist())
+    a = wp.action
+    w.string(a.kind.value)
+    w.float64(float(a.wait_s))
+    w.string(a.output_target)
+    w.uint32(int(a.output_index))
+    w.bool(bool(a.output_value))
     return w.data()
 
 
@@ -222,6 +232,14 @@ def decode_waypoint(data: bytes) -> WaypointRecord:
     index = r.uint32()
     label = r.string()
     values = r.float64s(6 + 3 + 3 + 3)
+    action = NO_ACTION
+    if r.remaining() >= 4:  # format version 3: the action follows (a string's length first)
+        kind = r.string()
+        try:
+            action_kind = ActionKind(kind)
+        except ValueError:
+            raise RecordingError(f"unknown waypoint action {kind!r}") from None
+        action = WaypointAction(action_kind, r.float64(), r.string(), r.uint32(), r.bool())
     return WaypointRecord(
         index=index,
         label=label,
@@ -230,6 +248,7 @@ def decode_waypoint(data: bytes) -> WaypointRecord:
         tcp_position_arm_m=np.array(values[6:9]),
         tcp_rotvec_arm_rad=np.array(values[9:12]),
         base_pose_world=np.array(values[12:15]),
+        action=action,
     )
 
 
@@ -422,7 +441,10 @@ def decode_controller_state_into(data: bytes, tick: TickRecord) -> float:
     pos += 32
     tick.protective_stop = data[pos] != 0
     tick.fault, pos = _read_string(data, pos + 1)
-    values = np.array(F64X38_STRUCT.unpack_from(data, _a8(pos)))
+    pos = _a8(pos)
+    values = np.array(F64X38_STRUCT.unpack_from(data, pos))
+    end = pos + F64X38_STRUCT.size
+    tick.gripper_closed = len(data) > end and data[end] != 0  # format version 3
     tick.qd_cmd_rad_s = values[0:6]
     tick.tcp_position_world_m = values[7:10]
     tick.tcp_quat_world_xyzw = values[10:14]

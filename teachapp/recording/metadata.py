@@ -18,8 +18,9 @@ from pydantic import BaseModel
 from teachapp import __version__
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 
-FORMAT_VERSION = "2"
-"""``format_version`` of the ``teachapp.session`` record. 2: a withdrawn waypoint's index is a
+FORMAT_VERSION = "3"
+"""``format_version`` of the ``teachapp.session`` record. 3: a waypoint carries an action
+(gripper, wait, output) and ``/teach/state`` the gripper state; 2: a withdrawn waypoint's index is a
 field (``/teach/waypoint_removals``); 1: only the text of the ``waypoint_removed`` event."""
 META_SESSION = "teachapp.session"
 META_ROBOT = "teachapp.robot"

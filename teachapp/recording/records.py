@@ -8,7 +8,7 @@ the view and the exporters (which read them). Every vector says its frame and un
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from enum import IntEnum
+from enum import IntEnum, StrEnum
 from typing import Protocol
 
 import numpy as np
@@ -80,6 +80,51 @@ class TickRecord:
     """The backend is in a protective stop."""
     fault: str = ""
     """Active safety fault ('' when none), e.g. 'nan_wrench', 'stale_sensor'."""
+    gripper_closed: bool = False
+    """The gripper is closed (the last field of ``/teach/state``; False in files older than
+    format version 3, which had no gripper)."""
+
+
+class ActionKind(StrEnum):
+    """What a waypoint does at its pose besides being reached (``Waypoint.action``)."""
+
+    NONE = ""
+    """A pose only."""
+    GRIPPER_CLOSE = "gripper_close"
+    GRIPPER_OPEN = "gripper_open"
+    WAIT = "wait"
+    SET_OUTPUT = "set_output"
+
+
+@dataclass(frozen=True, slots=True)
+class WaypointAction:
+    """The action a waypoint carries (format version 3; older waypoints carry none)."""
+
+    kind: ActionKind = ActionKind.NONE
+    wait_s: float = 0.0
+    """``wait``: how long [s]."""
+    output_target: str = ""
+    """``set_output``: 'tool' or 'cabinet'."""
+    output_index: int = 0
+    """``set_output``: the output number."""
+    output_value: bool = False
+    """``set_output``: the value set."""
+
+    def describe(self) -> str:
+        """A short readable text ('' for no action)."""
+        k = self.kind
+        if k is ActionKind.GRIPPER_CLOSE:
+            return "close gripper"
+        if k is ActionKind.GRIPPER_OPEN:
+            return "open gripper"
+        if k is ActionKind.WAIT:
+            return f"wait {self.wait_s:g} s"
+        if k is ActionKind.SET_OUTPUT:
+            return f"{self.output_target} output {self.output_index} = {int(self.output_value)}"
+        return ""
+
+
+NO_ACTION = WaypointAction()
 
 
 @dataclass(slots=True)
@@ -99,6 +144,8 @@ class WaypointRecord:
     """TCP orientation in Σ_M as a rotation vector (axis · angle) [rad], UR's convention."""
     base_pose_world: Array
     """Base pose (x [m], y [m], θ [rad]) in Σ_W."""
+    action: WaypointAction = NO_ACTION
+    """What the worker did at this pose (gripper, wait, output); none for a plain waypoint."""
 
 
 class EventLevel(IntEnum):

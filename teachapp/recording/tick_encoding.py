@@ -92,6 +92,7 @@ _WSP = _OFF["wrench_spring_base"]
 _S = {name: k for k, name in enumerate(TICK_SCALARS)}
 _S_MODE, _S_FAULT, _S_R = _S["mode"], _S["fault"], _S["r_m"]
 _S_ELBOW, _S_STOP = _S["elbow"], _S["protective_stop"]
+_S_GRIPPER = _S["gripper_closed"]
 _GUARD_FLAGS = ("elbow_guard_active", "wrist_guard_active", "shoulder_guard_active")
 if (
     [_S[n] for n in ("r_m", "beta_rad", "f_radial_n", "f_mir_n", "tau_mir_nm")]
@@ -217,6 +218,7 @@ class TickEncoder:
         lay.slot("?")
         lay.writer.string(fault)
         lay.slot("d", 38)
+        lay.slot("?")
         return lay.compile()
 
     def _records_layout(self, mode: str, fault: str) -> TickRecordsLayout:
@@ -294,7 +296,7 @@ class TickEncoder:
         args += (
             h[5], sequence, t_log, t_log, c[0], sec, nsec, c[1], *s[_S_R : _S_R + 8], c[2],
             *s[_S_ELBOW : _S_ELBOW + 4], s[_S_STOP], c[3], *v[_QDC : _QDC + 6], theta,
-            *v[_TCP : _TCP + 7], *v[_WSP : _WSP + 24],
+            *v[_TCP : _TCP + 7], *v[_WSP : _WSP + 24], s[_S_GRIPPER],
         )  # fmt: skip
         return records.packer.pack(*args), records
 

@@ -31,3 +31,5 @@ geometry_msgs/Wrench spring_wrench    # virtual spring wrench (Eq. 10)
 geometry_msgs/Wrench elbow_wrench     # elbow guard wrench (Eq. 11-12)
 geometry_msgs/Wrench wrist_wrench     # wrist guard wrench (Eq. 13-21)
 geometry_msgs/Wrench shoulder_wrench  # shoulder guard wrench (teachapp extension)
+
+bool gripper_closed              # the gripper is closed (format version 3; absent before: open)

@@ -12,3 +12,11 @@ geometry_msgs/Vector3 tcp_rotvec # TCP orientation in the arm base frame, rotati
 float64 base_x                   # base pose in the world frame: x [m]
 float64 base_y                   # y [m]
 float64 base_theta               # heading [rad]
+
+# The action at this pose (format version 3; a version 2 message ends above: no action).
+string action                    # "" (a pose only), "gripper_close", "gripper_open", "wait",
+                                 # "set_output"
+float64 wait_s                   # wait: how long [s]
+string output_target             # set_output: "tool" or "cabinet"
+uint32 output_index              # set_output: the output number
+bool output_value                # set_output: the value set
