@@ -23,6 +23,8 @@ from enum import StrEnum
 import numpy as np
 from numpy.typing import NDArray
 
+from teachapp.errors import RobotError
+
 Array = NDArray[np.float64]
 
 
@@ -88,6 +90,8 @@ class RobotState:
     status: RobotStatus = RobotStatus()
     """The robot's own state (real robots; see :class:`RobotStatus`). Whenever its condition is
     not OK, ``protective_stop`` is True too, so the control loop halts on every such state."""
+    gripper_closed: bool = False
+    """The gripper is closed (False on a backend without a gripper teachapp drives)."""
 
 
 @dataclass(slots=True)
@@ -133,6 +137,14 @@ class RobotBackend(ABC):
     @abstractmethod
     def disconnect(self) -> None:
         """Close the connection; idempotent."""
+
+    def set_gripper(self, closed: bool) -> None:
+        """Close (True) or open the gripper; RobotError on a backend that has none it drives."""
+        raise RobotError(f"{type(self).__name__} has no gripper teachapp can drive")
+
+    def set_digital_output(self, target: str, index: int, value: bool) -> None:
+        """Set tool or cabinet digital output ``index``; RobotError where teachapp cannot."""
+        raise RobotError(f"{type(self).__name__} cannot set {target} digital outputs")
 
     @property
     @abstractmethod

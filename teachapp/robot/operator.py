@@ -28,9 +28,10 @@ straight where a force of fixed direction jackknifes it (``CONTROL_SPEC.md`` §4
 
 from __future__ import annotations
 
+import bisect
 import math
 import threading
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import numpy as np
@@ -244,5 +245,35 @@ def linear_path(
             if axis is not None and rotation_rate_rad_s != 0.0:
                 rot = pin.exp3(axis * (rotation_rate_rad_s * tau)) @ r0
         return p, rot
+
+    return path
+
+
+def keyframe_path(
+    keyframes: Sequence[tuple[float, Array]],
+    *,
+    R_world: Array | None = None,
+    release_s: float,
+) -> Callable[[float], HandTarget | None]:
+    """A scripted hand path through ``keyframes`` ((time [s], position in Σ_W [m]), times
+    increasing): held at the first before its time, straight lines at constant speed between
+    them, held at the last until ``release_s``, then released (None). The orientation target is
+    ``R_world`` throughout (None: no torque)."""
+    times = [float(t) for t, _ in keyframes]
+    points = [np.array(p, dtype=float).reshape(3) for _, p in keyframes]
+    if not times or any(b <= a for a, b in zip(times, times[1:], strict=False)):
+        raise InvalidInputError("keyframe times must be given and increasing [s]")
+    rot = None if R_world is None else np.array(R_world, dtype=float)
+
+    def path(t_s: float) -> HandTarget | None:
+        if t_s > release_s:
+            return None
+        k = bisect.bisect_right(times, t_s)
+        if k == 0:
+            return points[0].copy(), rot
+        if k == len(times):
+            return points[-1].copy(), rot
+        a = (t_s - times[k - 1]) / (times[k] - times[k - 1])
+        return points[k - 1] + a * (points[k] - points[k - 1]), rot
 
     return path

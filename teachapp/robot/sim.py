@@ -31,6 +31,11 @@ Behaviour a user notices, like the real controllers:
   ``base_omega_max_rad_s``.
 - The FT sensor reports the operator's wrench at the EE in the sensor frame Σ_S, torque about
   the sensor origin, one sample per period with an increasing sequence number.
+- A gripper (:meth:`set_gripper`) and an optional part (:class:`SimPart`): closing within
+  ``grasp_radius_m`` of the part picks it up; from then on the sensor also reads the part's
+  weight (:mod:`teachapp.kinematics.payload`), so a controller that does not account for it
+  sinks; opening puts the part down where it is. Digital outputs are stored
+  (:attr:`digital_outputs`).
 
 Integration per period dt: q ← q + q̇ dt; the unicycle base exactly along its arc::
 
@@ -48,6 +53,7 @@ from numpy.typing import NDArray
 
 from teachapp.errors import InvalidInputError, RobotError
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
+from teachapp.kinematics.payload import STANDARD_GRAVITY_M_S2
 from teachapp.kinematics.singularity import shoulder_metric_of_m
 from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
 from teachapp.robot.operator import NoHand, OperatorModel
@@ -83,6 +89,23 @@ class SimConfig:
             raise InvalidInputError(f"rate_hz must be in [1, 10000] Hz, got {self.rate_hz}")
 
 
+@dataclass(frozen=True, slots=True)
+class SimPart:
+    """A part on the floor of the simulated cell, for the gripper to pick up."""
+
+    mass_kg: float = 2.0
+    """Its mass [kg]: its weight is on the sensor while the gripper holds it."""
+    position_world_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Where its grasp point is, in Σ_W [m]."""
+    grasp_radius_m: float = 0.08
+    """The gripper closes on it when the TCP is this close [m]."""
+
+    def __post_init__(self) -> None:
+        values = (self.mass_kg, self.grasp_radius_m, *self.position_world_m)
+        if not all(math.isfinite(v) for v in values) or self.mass_kg < 0.0:
+            raise InvalidInputError("a part needs a finite mass ≥ 0 [kg] and a finite position")
+
+
 def start_pose_behind(
     desc: RobotDescription,
     q2_rad: float = -1.9,
@@ -115,8 +138,12 @@ class SimulatedChimera(RobotBackend):
         base_pose0_world: Array | None = None,
         config: SimConfig | None = None,
         operator: OperatorModel | None = None,
+        part: SimPart | None = None,
     ) -> None:
         self.desc = desc
+        self.part = part
+        self.digital_outputs: dict[tuple[str, int], bool] = {}
+        """(target 'tool'|'cabinet', index) → value of every output set."""
         self.config = config or SimConfig()
         self._dt_s = 1.0 / self.config.rate_hz
         self._dt_ns = round(1e9 / self.config.rate_hz)
@@ -155,6 +182,11 @@ class SimulatedChimera(RobotBackend):
         self._stop = False
         self._stop_reason = ""
         self._seq = 0
+        self._gripper_closed = False
+        self._holding = False
+        self._part_position_world = (
+            np.array(self.part.position_world_m, float) if self.part is not None else None
+        )
         self._metrics = self._singularity_metrics()
         self._sample_sensor()
 
@@ -191,7 +223,37 @@ class SimulatedChimera(RobotBackend):
             wrench_seq=self._seq,
             protective_stop=self._stop,
             stop_reason=self._stop_reason,
+            gripper_closed=self._gripper_closed,
         )
+
+    def set_gripper(self, closed: bool) -> None:
+        """Close or open the simulated gripper (instantly); a close near the part grasps it."""
+        self._require_connected()
+        closed = bool(closed)
+        if closed and not self._gripper_closed and self._part_position_world is not None:
+            gap = float(np.linalg.norm(self._p_tcp_world - self._part_position_world))
+            self._holding = self.part is not None and gap <= self.part.grasp_radius_m
+        if not closed and self._holding:
+            self._part_position_world = self._p_tcp_world.copy()  # put down where it is
+            self._holding = False
+        self._gripper_closed = closed  # the sensor reads the change from the next period on
+
+    @property
+    def holding_part(self) -> bool:
+        """The gripper holds the part."""
+        return self._holding
+
+    def part_position_world(self) -> Array | None:
+        """Where the part is in Σ_W [m] (at the TCP while held); None without a part."""
+        if self._part_position_world is None:
+            return None
+        return self._p_tcp_world.copy() if self._holding else self._part_position_world.copy()
+
+    def set_digital_output(self, target: str, index: int, value: bool) -> None:
+        """Store an output value (the simulator has nothing wired to it)."""
+        if target not in ("tool", "cabinet"):
+            raise InvalidInputError(f"output target must be 'tool' or 'cabinet', not {target!r}")
+        self.digital_outputs[(target, int(index))] = bool(value)
 
     def send_command(self, command: RobotCommand) -> RobotCommand:
         self._require_connected()
@@ -325,6 +387,8 @@ class SimulatedChimera(RobotBackend):
             dtype=float,
         )
         wx, wy, wz, tx, ty, tz = w_world.reshape(6).tolist()
+        if self._holding and self.part is not None:  # its weight, at the TCP
+            wz -= self.part.mass_kg * STANDARD_GRAVITY_M_S2
         # Into Σ_B (rotation about z by −θ), then the moment about the sensor origin:
         # τ_S = τ_E + (p_E − p_S) × f.
         fx, fy = c * wx + s * wy, -s * wx + c * wy

@@ -50,7 +50,17 @@ from teachapp.geometry.rotation import (
     quat_xyzw_turned_about_z,
 )
 from teachapp.kinematics.mobile_manipulator import ArmState, RobotDescription
-from teachapp.recording.records import EventLevel, EventRecord, TickRecord, TickSink, WaypointRecord
+from teachapp.kinematics.payload import payload_wrench_sensor
+from teachapp.recording.records import (
+    NO_ACTION,
+    ActionKind,
+    EventLevel,
+    EventRecord,
+    TickRecord,
+    TickSink,
+    WaypointAction,
+    WaypointRecord,
+)
 from teachapp.recording.standing import REMOVAL_EVENT_KIND, removal_text
 from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
 
@@ -97,6 +107,9 @@ class ControlLoop:
         self._prev_singular = False
         self._R_base_arm = matrix_about_z(desc.mount.mount_yaw_rad)
         self._o_m_base = np.array(desc.mount.anchor_base_m, dtype=float)
+        self.part_mass_kg = 0.0
+        """The declared mass of the part the gripper picks up [kg] (0: none declared)."""
+        self._held_mass_kg = 0.0  # the payload compensated now [kg]
 
     # --- set-up -------------------------------------------------------------------------------
     @property
@@ -178,6 +191,8 @@ class ControlLoop:
             wrench = verdict.wrench_sensor if ok else np.zeros(6)
 
         kin = self.controller.kinematics.update(state.q_rad)
+        if self._held_mass_kg > 0.0:  # the held part's weight is not the operator's
+            wrench = wrench - payload_wrench_sensor(kin, self._held_mass_kg)
         command, diag = controller_step(kin, wrench, self.controller.gains)
         qd_cmd = command.qd_rad_s  # what the controller asked for (recorded as qd_cmd_rad_s)
         if not ok or self._halted or state.protective_stop:
@@ -242,6 +257,7 @@ class ControlLoop:
             det_j=diag.det_j,
             protective_stop=state.protective_stop,
             fault=fault,
+            gripper_closed=bool(state.gripper_closed),
         )
 
     def _events(self, state: RobotState, diag: StepDiagnostics) -> None:
@@ -281,7 +297,63 @@ class ControlLoop:
             self._prev_singular = diag.jacobian_singular
 
     # --- waypoints ----------------------------------------------------------------------------
-    def mark_waypoint(self, label: str = "") -> WaypointRecord:
+    @property
+    def held_mass_kg(self) -> float:
+        """The payload the loop subtracts from the sensor reading now [kg]."""
+        return self._held_mass_kg
+
+    def set_part_mass(self, mass_kg: float) -> None:
+        """Declare the part's mass [kg] (applied at the next gripper close; now if closed)."""
+        mass = float(mass_kg)
+        if not (math.isfinite(mass) and 0.0 <= mass <= 50.0):
+            raise ValueError(f"part mass must be in [0, 50] kg, not {mass_kg}")
+        self.part_mass_kg = mass
+        if self._held_mass_kg > 0.0 or self._gripper_closed():
+            self._held_mass_kg = mass
+        self._emit(EventLevel.INFO, "payload", f"part mass {mass:g} kg declared")
+
+    def _gripper_closed(self) -> bool:
+        return bool(self.backend.read_state().gripper_closed)
+
+    def set_gripper(self, closed: bool, label: str = "") -> WaypointRecord:
+        """Close or open the gripper at the current pose: the backend acts, the payload follows
+        the declared part mass, and a waypoint carrying the action is marked.
+
+        Closing with no part mass declared is a warning event asking for a hands-off re-tare
+        (the part's weight would otherwise drift the admittance)."""
+        self.backend.set_gripper(bool(closed))
+        self._held_mass_kg = self.part_mass_kg if closed else 0.0
+        verb = "closed" if closed else "opened"
+        if closed and self.part_mass_kg <= 0.0:
+            self._emit(
+                EventLevel.WARN,
+                "gripper",
+                "gripper closed with no part mass declared: let go of the arm and zero the FT "
+                "sensor (hands off), or declare the part mass",
+            )
+        else:
+            self._emit(
+                EventLevel.INFO, "gripper", f"gripper {verb}; payload {self._held_mass_kg:g} kg"
+            )
+        kind = ActionKind.GRIPPER_CLOSE if closed else ActionKind.GRIPPER_OPEN
+        return self.mark_waypoint(label, WaypointAction(kind))
+
+    def toggle_gripper(self, label: str = "") -> WaypointRecord:
+        """``G``: close when open, open when closed (:meth:`set_gripper`)."""
+        return self.set_gripper(not self._gripper_closed(), label)
+
+    def mark_action(self, action: WaypointAction, label: str = "") -> WaypointRecord:
+        """A waypoint carrying a wait or a set-output action (an output is set on the backend
+        now, so teaching sees what the program will do)."""
+        if action.kind is ActionKind.SET_OUTPUT:
+            self.backend.set_digital_output(
+                action.output_target, action.output_index, action.output_value
+            )
+        elif action.kind is not ActionKind.WAIT:
+            raise ValueError(f"mark_action takes a wait or a set-output action, not {action.kind}")
+        return self.mark_waypoint(label, action)
+
+    def mark_waypoint(self, label: str = "", action: WaypointAction = NO_ACTION) -> WaypointRecord:
         """Mark the current pose as a waypoint (to every sink, and an event)."""
         state = self._last_state if self._last_state is not None else self.backend.read_state()
         kin = self.controller.kinematics.update(np.array(state.q_rad, dtype=float))
@@ -296,13 +368,17 @@ class ControlLoop:
             tcp_position_arm_m=p_arm,
             tcp_rotvec_arm_rad=rotvec,
             base_pose_world=np.array(state.base_pose_world, dtype=float),
+            action=action,
         )
         self._n_marked += 1
         self.waypoints.append(wp)
         for sink in self._sinks:
             sink.log_waypoint(wp)
         name = f" {label!r}" if label else ""
-        self._emit(EventLevel.INFO, "waypoint", f"waypoint {wp.index}{name} marked", state.t_ns)
+        what = f" ({action.describe()})" if action.kind is not ActionKind.NONE else ""
+        self._emit(
+            EventLevel.INFO, "waypoint", f"waypoint {wp.index}{name} marked{what}", state.t_ns
+        )
         return wp
 
     def remove_last_waypoint(self) -> int | None:

@@ -12,6 +12,8 @@ and at least 3 s of settling; waypoints are marked at the end of each hold and a
 | curved-pull     | Fig. 7, §4.3   | 30 N at 35° off −x_W, toward +y_W, 6 s hold                   |
 | elbow           | Fig. 8/9, §4.4 | 15 N straight up (+z_W), 5 s hold                             |
 | wrist           | Fig. 10/11,4.5 | spring hand pushing +x_W at 3 cm/s and turning about axis 5   |
+| pick-place      | (a task)       | spring hand: approach, grip (G), lift, carry in Pull-Mode      |
+|                 |                | (the base follows), place, release (G), retreat; a 2 kg part  |
 
 Push-Mode is a pushed trailer: a force of fixed direction jackknifes the base within seconds, so
 the push is scripted as a spring hand that follows a straight path, as a person steers
@@ -27,8 +29,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription
-from teachapp.robot.operator import OperatorModel, SpringHand, WrenchProfileHand, linear_path
-from teachapp.robot.sim import start_pose_behind
+from teachapp.robot.operator import (
+    OperatorModel,
+    SpringHand,
+    WrenchProfileHand,
+    keyframe_path,
+    linear_path,
+)
+from teachapp.robot.sim import SimPart, start_pose_behind
 
 Array = NDArray[np.float64]
 
@@ -47,6 +55,12 @@ class ScenarioSetup:
     """(time [s], label) of the waypoints to mark."""
     released_s: float
     """Time the operator lets go [s]."""
+    gripper: tuple[tuple[float, str, bool], ...] = ()
+    """(time [s], label, close?) of the gripper actions (``G``): each marks a waypoint."""
+    part: SimPart | None = None
+    """The part in the simulated cell."""
+    part_mass_kg: float = 0.0
+    """The part mass the worker declared [kg] (0: none: the sensor would read its weight)."""
 
 
 @dataclass(frozen=True)
@@ -131,6 +145,65 @@ def _wrist(desc: RobotDescription) -> ScenarioSetup:
     return ScenarioSetup(q0, hand, end, marks, released)
 
 
+PICK_PLACE_PART_KG = 2.0  # [kg] the simulated part's mass
+PICK_PLACE_CARRY_M = 0.45  # [m] how far the hand carries the part along −x_W
+
+
+def _pick_place(desc: RobotDescription) -> ScenarioSetup:
+    """Approach, grip, lift, carry (the base follows in Pull-Mode), place, release, retreat.
+
+    The hand keeps the TCP's start orientation; every pose is held 1 s so the arm settles
+    before the waypoint is marked (at the end of each hold)."""
+    q0 = start_pose_behind(desc)
+    p0, R0, _ = _tcp_world(desc, q0)
+    down = np.array([0.0, 0.0, -0.15])  # [m]
+    approach = p0 + np.array([-0.08, 0.0, 0.0])
+    grasp = approach + down
+    lift = approach
+    carry = lift + np.array([-PICK_PLACE_CARRY_M, 0.0, 0.0])
+    place = carry + down
+    retreat = carry
+    frames: list[tuple[float, Array]] = [(_START_S, p0)]
+    marks: list[tuple[float, str]] = []
+    gripper: list[tuple[float, str, bool]] = []
+    t = _START_S
+    hold = 1.0  # [s]
+    for label, point, move_s in (
+        ("approach", approach, 1.0),
+        ("grasp", grasp, 1.5),
+        ("lift", lift, 1.5),
+        ("carry", carry, PICK_PLACE_CARRY_M / 0.15),
+        ("place", place, 1.5),
+        ("retreat", retreat, 1.5),
+    ):
+        t += move_s
+        frames.append((t, point))
+        t += hold
+        frames.append((t, point))
+        if label == "grasp":
+            gripper.append((t, "grip", True))
+        elif label == "place":
+            gripper.append((t, "release", False))
+        else:
+            marks.append((t, label))
+        t += 0.1 if label in ("grasp", "place") else 0.0
+    released = t + 0.2
+    hand = SpringHand(stiffness_n_m=400.0, stiffness_rot_nm_rad=8.0, force_max_n=60.0)
+    hand.follow(keyframe_path(frames, R_world=R0, release_s=released))
+    end = released + 2.0  # [s] the retreat pose is held: a shorter settle suffices
+    part = SimPart(mass_kg=PICK_PLACE_PART_KG, position_world_m=tuple(float(v) for v in grasp))
+    return ScenarioSetup(
+        q0,
+        hand,
+        end,
+        tuple(marks),
+        released,
+        gripper=tuple(gripper),
+        part=part,
+        part_mass_kg=PICK_PLACE_PART_KG,
+    )
+
+
 SCENARIOS: dict[str, Scenario] = {
     s.name: s
     for s in (
@@ -163,6 +236,12 @@ SCENARIOS: dict[str, Scenario] = {
             "Fig. 10/11 (Section 4.5)",
             "q5 starts near t5,hi; the operator pushes the EE toward the base and turns it",
             _wrist,
+        ),
+        Scenario(
+            "pick-place",
+            "a task (issue: from demonstration to a task program)",
+            "approach, grip, lift, carry with the base following, place, release, retreat",
+            _pick_place,
         ),
     )
 }

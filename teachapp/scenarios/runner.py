@@ -166,11 +166,16 @@ def run_scenario(
     desc = desc or RobotDescription.named(model)
     run_params = scenario_params(params, guards)
     setup = SCENARIOS[name].build(desc)
-    sim = SimulatedChimera(desc, q0_rad=setup.q0_rad, config=SimConfig())
+    if realtime and setup.gripper:
+        raise InvalidInputError(f"scenario {name!r} uses the gripper: run it without --realtime")
+    sim = SimulatedChimera(desc, q0_rad=setup.q0_rad, config=SimConfig(), part=setup.part)
     sim.set_operator(setup.operator)
     stats = ScenarioStats(keep_ticks=keep_ticks)
     loop = ControlLoop(desc, run_params, sim, sinks=[stats, *sinks])
     loop.start()
+    if setup.part_mass_kg > 0.0:
+        loop.set_part_mass(setup.part_mass_kg)
+    gripper = sorted(setup.gripper)
     n_ticks = round(setup.duration_s / sim.period_s)
     marks = sorted(setup.marks)
     wall0 = time.perf_counter()
@@ -190,6 +195,9 @@ def run_scenario(
                 t_s = tick.t_ns * 1e-9
                 while marks and t_s >= marks[0][0]:
                     loop.mark_waypoint(marks.pop(0)[1])
+                while gripper and t_s >= gripper[0][0]:
+                    _, label, closed = gripper.pop(0)
+                    loop.set_gripper(closed, label)
                 if progress is not None and t_s >= next_progress:
                     progress(t_s, setup.duration_s)
                     next_progress += 1.0
