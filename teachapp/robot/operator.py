@@ -29,6 +29,7 @@ straight where a force of fixed direction jackknifes it (``CONTROL_SPEC.md`` §4
 from __future__ import annotations
 
 import bisect
+import itertools
 import math
 import threading
 from collections.abc import Callable, Sequence
@@ -261,7 +262,7 @@ def keyframe_path(
     ``R_world`` throughout (None: no torque)."""
     times = [float(t) for t, _ in keyframes]
     points = [np.array(p, dtype=float).reshape(3) for _, p in keyframes]
-    if not times or any(b <= a for a, b in zip(times, times[1:], strict=False)):
+    if not times or any(b <= a for a, b in itertools.pairwise(times)):
         raise InvalidInputError("keyframe times must be given and increasing [s]")
     rot = None if R_world is None else np.array(R_world, dtype=float)
 

@@ -12,7 +12,7 @@ and at least 3 s of settling; waypoints are marked at the end of each hold and a
 | curved-pull     | Fig. 7, §4.3   | 30 N at 35° off −x_W, toward +y_W, 6 s hold                   |
 | elbow           | Fig. 8/9, §4.4 | 15 N straight up (+z_W), 5 s hold                             |
 | wrist           | Fig. 10/11,4.5 | spring hand pushing +x_W at 3 cm/s and turning about axis 5   |
-| pick-place      | (a task)       | spring hand: approach, grip (G), lift, carry in Pull-Mode      |
+| pick-place      | (a task)       | spring hand: approach, grip (G), lift, carry in Pull-Mode     |
 |                 |                | (the base follows), place, release (G), retreat; a 2 kg part  |
 
 Push-Mode is a pushed trailer: a force of fixed direction jackknifes the base within seconds, so
