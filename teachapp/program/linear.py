@@ -61,6 +61,38 @@ def tcp_pose_arm(kin: ArmKinematics, desc: RobotDescription, q_rad: Array) -> tu
     return p, R_ba.T @ state.R_base_ee
 
 
+def solve_pose(
+    kin: ArmKinematics,
+    desc: RobotDescription,
+    q_seed_rad: Array,
+    position_arm_m: Array,
+    R_arm: Array,
+) -> tuple[Array, bool]:
+    """Joint angles that put the TCP at (position, orientation) in Σ_M, by Newton steps from
+    ``q_seed_rad`` (the module docstring's Δq); (q, solved within IK_TOL_M)."""
+    T = T_base_arm(desc.mount)
+    R_ba = np.array(T.rotation)
+    p_target_base = R_ba @ np.asarray(position_arm_m, float) + np.array(T.translation)
+    R_target_base = R_ba @ np.asarray(R_arm, float)
+    q = np.asarray(q_seed_rad, float).copy()
+    for _ in range(IK_ITERATIONS):
+        state = kin.update(q)
+        err = np.concatenate(
+            [
+                p_target_base - state.p_ee_base_m,
+                np.array(pin.log3(R_target_base @ state.R_base_ee.T)),
+            ]
+        )
+        if float(np.max(np.abs(err))) < IK_TOL_M:
+            return q, True
+        dq = np.linalg.lstsq(state.jac_ee_base, err, rcond=1e-6)[0]
+        step = float(np.max(np.abs(dq)))
+        if step > 0.2:  # [rad] a Newton step this large is leaving the branch
+            dq *= 0.2 / step
+        q = q + dq
+    return q, False
+
+
 def linear_path(
     desc: RobotDescription,
     q_start_rad: Array,
@@ -72,9 +104,6 @@ def linear_path(
 ) -> LinearPath:
     """Sample the linear move from the TCP pose at ``q_start_rad`` to the given pose (Σ_M)."""
     kin = kin or ArmKinematics(desc)
-    T = T_base_arm(desc.mount)
-    R_ba = np.array(T.rotation)
-    o_ba = np.array(T.translation)
     q = np.asarray(q_start_rad, float).copy()
     p_a, R_a = tcp_pose_arm(kin, desc, q)
     p_b = np.asarray(position_to_arm_m, float)
@@ -89,25 +118,7 @@ def linear_path(
     first_bad: float | None = None
     for k in range(1, n):
         s = float(s_all[k])
-        p_target_base = R_ba @ (p_a + s * (p_b - p_a)) + o_ba
-        R_target_base = R_ba @ (R_a @ np.array(pin.exp3(s * w_ab)))
-        ok = False
-        for _ in range(IK_ITERATIONS):
-            state = kin.update(q)
-            err = np.concatenate(
-                [
-                    p_target_base - state.p_ee_base_m,
-                    np.array(pin.log3(R_target_base @ state.R_base_ee.T)),
-                ]
-            )
-            if float(np.max(np.abs(err))) < IK_TOL_M:
-                ok = True
-                break
-            dq = np.linalg.lstsq(state.jac_ee_base, err, rcond=1e-6)[0]
-            step = float(np.max(np.abs(dq)))
-            if step > 0.2:  # [rad] a Newton step this large is leaving the branch
-                dq *= 0.2 / step
-            q = q + dq
+        q, ok = solve_pose(kin, desc, q, p_a + s * (p_b - p_a), R_a @ np.array(pin.exp3(s * w_ab)))
         if not ok and first_bad is None:
             first_bad = s
         qs[k] = q
