@@ -18,8 +18,8 @@ from teachapp.kinematics.mobile_manipulator import (
     RobotDescription,
     build_arm_model,
 )
-from teachapp.program.execute import execute_recording, run_program
-from teachapp.program.trajectory import DEFAULT_JOINT_ACCEL_RAD_S2, ProgramLimits
+from teachapp.program.execute import execute_recording, run_waypoints
+from teachapp.program.trajectory import DEFAULT_JOINT_ACCEL_RAD_S2
 from teachapp.recording.reader import load_recording
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
 from teachapp.recording.writer import DemoRecorder
@@ -81,13 +81,25 @@ def taught(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[Waypoin
     return path, _teach(path)
 
 
-def _check_arrivals(replay_wps: list[WaypointRecord], taught_wps: list[WaypointRecord]) -> None:
+def tcp_world(q: np.ndarray, base: np.ndarray) -> np.ndarray:
+    """TCP position in the world: the base pose, the mount (anchor, yaw), the arm's TCP."""
+    p_arm, _ = tcp_arm(q)
+    yaw = DESC.mount.mount_yaw_rad
+    p_base = pin.utils.rotate("z", yaw) @ p_arm + np.array(DESC.mount.anchor_base_m)
+    return pin.utils.rotate("z", float(base[2])) @ p_base + np.array([base[0], base[1], 0.0])
+
+
+def _check_arrivals(
+    replay_wps: list[WaypointRecord], taught_wps: list[WaypointRecord], base_tol_m: float = 1e-3
+) -> None:
+    """Every arrival: the TCP within 1 mm of the taught one in the world (the arm target is
+    re-based on the base pose reached), the base within ``base_tol_m`` and 0.01 rad."""
     assert len(replay_wps) == len(taught_wps)
     for got, want in zip(replay_wps, taught_wps, strict=True):
         assert np.max(np.abs(got.q_rad - want.q_rad)) < 0.01
-        p_got, _ = tcp_arm(got.q_rad)
-        assert np.linalg.norm(p_got - want.tcp_position_arm_m) < 1e-3
-        assert math.hypot(*(got.base_pose_world[:2] - want.base_pose_world[:2])) < 1e-3
+        p_got = tcp_world(got.q_rad, got.base_pose_world)
+        assert np.linalg.norm(p_got - tcp_world(want.q_rad, want.base_pose_world)) < 1e-3
+        assert math.hypot(*(got.base_pose_world[:2] - want.base_pose_world[:2])) < base_tol_m
         assert (
             abs(math.remainder(got.base_pose_world[2] - want.base_pose_world[2], 2 * math.pi))
             < 0.01
@@ -154,7 +166,9 @@ def test_feedback_corrects_actuator_errors(
     taught: tuple[Path, list[WaypointRecord]], gain: float
 ) -> None:
     """With every velocity applied 10 % short (or 8 % long) and the robot starting off the
-    recorded start pose, the position feedback still ends within tolerance at every waypoint."""
+    recorded start pose, the position feedback still ends within tolerance at every waypoint:
+    the TCP within 1 mm in the world, the base within 1 cm (a unicycle cannot correct a
+    sideways error at rest: the arm's re-based target takes it up)."""
     _, taught_wps = taught
     sim = SimulatedChimera(
         DESC, q0_rad=start_pose_behind(DESC) + 0.02, base_pose0_world=np.array([0.05, -0.03, 0.1])
@@ -173,10 +187,8 @@ def test_feedback_corrects_actuator_errors(
         def log_waypoint(self, wp: WaypointRecord) -> None:
             arrived.append(wp)
 
-    report = run_program(
-        backend, DESC, taught_wps, limits=ProgramLimits.for_arm(DESC.arm), sink=Probe()
-    )
-    _check_arrivals(arrived, taught_wps)
+    report = run_waypoints(backend, DESC, taught_wps, sink=Probe())
+    _check_arrivals(arrived, taught_wps, base_tol_m=0.01)
     assert report.max_tcp_error_m < 1e-3
 
 
