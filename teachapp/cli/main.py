@@ -40,6 +40,7 @@ COMMANDS: dict[str, str] = {
     "export": "recording_cmd",
     "recover": "recording_cmd",
     "replay": "recording_cmd",
+    "run": "run_cmd",
     "serve": "serve_cmd",
     "robot-check": "robot_cmd",
     "bench": "bench_cmd",

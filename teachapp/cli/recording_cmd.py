@@ -4,6 +4,8 @@ Example::
 
     teachapp info recordings/pull.mcap
     teachapp export recordings/pull.mcap --format urscript --out pull.script
+    teachapp export recordings/pick.mcap --format program --out pick.program.json
+    teachapp export pick.program.json --format urscript --load socket
     teachapp recover recordings/pull.mcap.part
     teachapp replay recordings/pull.mcap --execute --out recordings/pull-replay.mcap
 
@@ -22,7 +24,7 @@ import typer
 
 from teachapp.errors import InvalidInputError
 
-_FORMATS = "json, csv, urscript or viser"
+_FORMATS = "json, csv, urscript, program or viser"
 
 
 def _fmt_bytes(n: int) -> str:
@@ -115,33 +117,52 @@ def register(app: typer.Typer) -> None:
 
     @app.command("export")
     def export(
-        file: Path = typer.Argument(..., help="A recording (.mcap)."),
+        file: Path = typer.Argument(..., help="A recording (.mcap) or a program (.program.json)."),
         fmt: str = typer.Option(..., "--format", "-f", help=f"Output format: {_FORMATS}."),
         out: Path | None = typer.Option(
-            None, "--out", "-o", help="Output file (default: next to the recording)."
+            None, "--out", "-o", help="Output file (default: next to the input)."
         ),
         force: bool = typer.Option(False, "--force", help="Overwrite an existing output file."),
         speed: float | None = typer.Option(
-            None, "--speed", help="URScript: joint speed v of every movej [rad/s] (default 1.05)."
+            None, "--speed", help="urscript/program: speed v of every joint move [rad/s]."
         ),
         acceleration: float | None = typer.Option(
-            None, "--acceleration", help="URScript: joint acceleration a [rad/s²] (default 1.4)."
+            None,
+            "--acceleration",
+            help="urscript/program: acceleration a of every joint move [rad/s²].",
         ),
-        blend: float = typer.Option(
-            0.0, "--blend", help="URScript: blend radius r [m] (default 0)."
+        blend: float | None = typer.Option(
+            None, "--blend", help="urscript/program: blend radius r of every joint move [m]."
+        ),
+        load: str = typer.Option(
+            "polyscope",
+            "--load",
+            help="urscript: 'polyscope' (a Script node: ends with the call NAME()) or 'socket' "
+            "(sent to the controller's port 30001/30002: no trailing call).",
+        ),
+        part_mass: float | None = typer.Option(
+            None,
+            "--part-mass",
+            help="program/urscript of a recording: the part's mass [kg] (default: as declared "
+            "in the recording, else 0).",
         ),
     ) -> None:
-        """Export the waypoints of a recording as JSON, CSV, URScript, or a viser scene.
+        """Export a recording or a program as JSON, CSV, URScript, a program or a viser scene.
 
-        JSON/CSV: per waypoint index, label, time, joints (actual_q_0..5), TCP pose, base pose.
-        URScript: a runnable program, one movej per waypoint, base poses as comments.
+        program: the demonstration as an editable, versioned program (NAME.program.json).
+        urscript: a runnable .script (def NAME(): … end), joint moves as movej, linear as
+        movel, gripper actions as tool outputs. JSON/CSV of a recording: its waypoints with
+        their actions; of a program: its steps with motion parameters and actions. A program
+        is validated first: an invalid one is refused and nothing is written.
 
-        Example: teachapp export recordings/pull.mcap --format urscript --out pull.script
+        Example: teachapp export recordings/pick.mcap --format program --out pick.program.json
         """
         from teachapp.cli.exports import FORMATS, export_recording
 
         if fmt not in FORMATS:
             raise InvalidInputError(f"unknown --format {fmt!r}; valid: {_FORMATS}")
+        if part_mass is not None and not (0.0 <= part_mass <= 50.0):
+            raise InvalidInputError(f"--part-mass must be in [0, 50] kg, not {part_mass}")
         target = export_recording(
             file,
             fmt,
@@ -150,6 +171,8 @@ def register(app: typer.Typer) -> None:
             acceleration_rad_s2=acceleration,
             speed_rad_s=speed,
             blend_m=blend,
+            load=load,
+            part_mass_kg=part_mass,
         )
         typer.echo(f"wrote {target}")
 

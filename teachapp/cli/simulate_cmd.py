@@ -4,6 +4,7 @@ Example::
 
     teachapp simulate straight-pull --out recordings/pull.mcap
     teachapp simulate elbow --no-guards --out recordings/elbow-noguards.mcap
+    teachapp simulate pick-place --out recordings/pick-place.mcap   # a task with the gripper
     teachapp plot recordings/pull.mcap --out plots/
 
 ``simulate`` runs one scripted demonstration (headless, or at wall-clock pace with
@@ -26,7 +27,7 @@ if TYPE_CHECKING:
     from teachapp.control.params import ControllerParams
     from teachapp.kinematics.mobile_manipulator import RobotDescription
 
-_SCENARIO_HELP = "straight-pull, straight-push, curved-pull, elbow or wrist."
+_SCENARIO_HELP = "straight-pull, straight-push, curved-pull, elbow, wrist or pick-place."
 
 
 def register(app: typer.Typer) -> None:
@@ -87,6 +88,7 @@ def register(app: typer.Typer) -> None:
         if out is not None and (out.exists() or out.is_symlink()):
             raise InvalidInputError(f"{out} exists; a recording is never overwritten")
         info = SCENARIOS[scenario]
+        part_mass_kg = info.build(desc).part_mass_kg
         _warn_if_start_outside_ring(desc, scenario, run_params)
         recorder = DemoRecorder.create(
             path,
@@ -98,6 +100,7 @@ def register(app: typer.Typer) -> None:
                 "scenario": scenario,
                 "guards": str(not no_guards),
                 "realtime": str(realtime),
+                **({"part_mass_kg": repr(part_mass_kg)} if part_mass_kg > 0 else {}),
             },
         )
 

@@ -201,6 +201,19 @@ class GripperConfig(BaseModel):
     settle_s: float = Field(
         DEFAULT_GRIPPER_SETTLE_S, ge=0.0, le=10.0, description="Wait after switching [s]."
     )
+    close_script: str = Field(
+        "",
+        description="URScript line that closes the gripper instead of the tool output (e.g. a "
+        "URCap function: it exists only inside a PolyScope program with that URCap).",
+    )
+    open_script: str = Field("", description="URScript line that opens it (as close_script).")
+
+    @field_validator("close_script", "open_script")
+    @classmethod
+    def _one_line(cls, text: str) -> str:
+        if not text.isprintable() or "#" in text:
+            raise ValueError("a gripper script is one printable line without comments")
+        return text.strip()
 
 
 class Program(BaseModel):

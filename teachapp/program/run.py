@@ -600,13 +600,7 @@ class ProgramRun:
         )
 
     def _tcp_world_taught(self, step: MoveStep) -> tuple[Array, Array]:
-        """The taught TCP pose in Σ_W: T_WB(taught base) · T_BM · (p, R) in Σ_M."""
-        p_arm = np.array(step.tcp_pose.position_arm_m)
-        R_arm = matrix_from_quat_xyzw(np.array(step.tcp_pose.quat_arm_xyzw))
-        x, y, th = step.base_tuple()
-        R_wb = matrix_about_z(th)
-        p_base = self._R_ba @ p_arm + self._o_ba
-        return R_wb @ p_base + np.array([x, y, 0.0]), R_wb @ self._R_ba @ R_arm
+        return taught_tcp_world(self.program, step)
 
     def _rebased_tcp(self, step: MoveStep, base_now: Array) -> tuple[Array, Array]:
         """The taught TCP pose in Σ_M of the arm on the base where it is now."""
@@ -736,6 +730,18 @@ class ProgramRun:
         self._new_events.append(event)
         if self.sink is not None:
             self.sink.log_event(EventRecord(t_ns, level, "program", text))
+
+
+def taught_tcp_world(program: Program, step: MoveStep) -> tuple[Array, Array]:
+    """The taught TCP pose of a move in Σ_W: T_WB(taught base) · T_BM · (p, R) in Σ_M;
+    (position [m], rotation matrix)."""
+    T = T_base_arm(program.robot.mount)
+    R_ba, o_ba = np.array(T.rotation), np.array(T.translation)
+    p_arm = np.array(step.tcp_pose.position_arm_m)
+    R_arm = matrix_from_quat_xyzw(np.array(step.tcp_pose.quat_arm_xyzw))
+    x, y, th = step.base_tuple()
+    R_wb = matrix_about_z(th)
+    return R_wb @ (R_ba @ p_arm + o_ba) + np.array([x, y, 0.0]), R_wb @ R_ba @ R_arm
 
 
 class _RunFailed(Exception):

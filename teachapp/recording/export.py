@@ -4,7 +4,11 @@
 Per waypoint: index, label, time (``time_s`` from the start of the recording and ``t_ns`` of
 the control clock), the six joint angles [rad] (``actual_q_0`` … ``actual_q_5`` in CSV, UR's
 data-recorder names), the TCP pose in the arm base frame (position [m] and rotation vector
-[rad], UR's convention) and the base pose in the world frame (x [m], y [m], θ [rad]).
+[rad], UR's convention), the base pose in the world frame (x [m], y [m], θ [rad]) and the
+action the waypoint carries (``action``: '', 'gripper_close', 'gripper_open', 'wait',
+'set_output'; ``wait_s``, ``output_target``, ``output_index``, ``output_value``). The motion
+parameters (motion, speed, acceleration, blend) belong to a program's steps: the export of a
+``.program.json`` as JSON or CSV (:mod:`teachapp.program.tables`).
 """
 
 from __future__ import annotations
@@ -38,6 +42,11 @@ CSV_COLUMNS: tuple[str, ...] = (
     "base_x_m",
     "base_y_m",
     "base_theta_rad",
+    "action",
+    "wait_s",
+    "output_target",
+    "output_index",
+    "output_value",
 )
 
 
@@ -62,8 +71,20 @@ def waypoint_rows(waypoints: Sequence[WaypointRecord], start_t_ns: int) -> list[
             ("base_x_m", "base_y_m", "base_theta_rad"), wp.base_pose_world, strict=True
         ):
             row[key] = float(v)
+        row.update(_action_fields(wp))
         rows.append(row)
     return rows
+
+
+def _action_fields(wp: WaypointRecord) -> dict[str, Any]:
+    a = wp.action
+    return {
+        "action": a.kind.value,
+        "wait_s": float(a.wait_s),
+        "output_target": a.output_target,
+        "output_index": a.output_index,
+        "output_value": int(a.output_value),
+    }
 
 
 def waypoints_csv(waypoints: Sequence[WaypointRecord], start_t_ns: int) -> str:
@@ -112,6 +133,7 @@ def waypoints_json(
                     "y_m": float(wp.base_pose_world[1]),
                     "theta_rad": float(wp.base_pose_world[2]),
                 },
+                "action": _action_fields(wp),
             }
             for wp in waypoints
         ],

@@ -191,7 +191,10 @@ def _pick_place(desc: RobotDescription) -> ScenarioSetup:
     hand = SpringHand(stiffness_n_m=400.0, stiffness_rot_nm_rad=8.0, force_max_n=60.0)
     hand.follow(keyframe_path(frames, R_world=R0, release_s=released))
     end = released + 2.0  # [s] the retreat pose is held: a shorter settle suffices
-    part = SimPart(mass_kg=PICK_PLACE_PART_KG, position_world_m=tuple(float(v) for v in grasp))
+    part = SimPart(
+        mass_kg=PICK_PLACE_PART_KG,
+        position_world_m=(float(grasp[0]), float(grasp[1]), float(grasp[2])),
+    )
     return ScenarioSetup(
         q0,
         hand,
