@@ -51,6 +51,7 @@ def workdir(tmp_path_factory: pytest.TempPathFactory) -> Path:
             if i % 50 == 0:
                 rec.log_waypoint(synthetic_waypoint(i // 50, i * 2_000_000))
     (d / "file").write_text("a regular file\n")
+    assert main(["export", str(d / "good.mcap"), "--format", "program"]) == 0
     return d
 
 
@@ -80,6 +81,7 @@ INPUT_COMMANDS: dict[str, Callable[[str, Path], list[str]]] = {
     "recover": lambda p, d: ["recover", p, "--out", str(d / "recovered.mcap")],
     "plot": lambda p, d: ["plot", p, "--out", str(d / "plots")],
     "replay --execute": lambda p, d: ["replay", p, "--execute", "--out", str(d / "rp.mcap")],
+    "run": lambda p, d: ["run", p, "--out", str(d / "run.mcap")],
     "singularity --model": lambda p, d: ["singularity", Q, "--model", p],
     "singularity-surface --model": lambda p, d: [
         "singularity-surface",
@@ -140,6 +142,16 @@ OUTPUT_COMMANDS: dict[str, tuple[Callable[[str, Path], list[str]], str, tuple[st
     ),
     "simulate --out": (
         lambda p, d: ["simulate", "elbow", "--out", p],
+        ".mcap",
+        (
+            "name too long",
+            "a directory",
+            "below a regular file",
+            "no permission, even for root (/sys)",
+        ),
+    ),
+    "run --out": (
+        lambda p, d: ["run", str(d / "good.program.json"), "--out", p],
         ".mcap",
         (
             "name too long",

@@ -11,11 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from teachapp.cli.exports import export_recording as export_any
 from teachapp.cli.main import main
 from teachapp.control.params import ControllerParams
 from teachapp.errors import InvalidInputError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.program.urscript import export_urscript
 from teachapp.recording.export import CSV_COLUMNS, export_recording
 from teachapp.recording.records import EventLevel, EventRecord
 from teachapp.recording.synthetic import synthetic_tick, synthetic_waypoint
@@ -51,13 +51,16 @@ def recording(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def parse_urscript(text: str) -> list[tuple[list[float], float, float]]:
-    """The movej calls of a `def NAME(): … end` + `NAME()` program (comments skipped)."""
+    """The movej calls of a `def NAME(): … end` + `NAME()` program (comments and the TCP and
+    payload set-up skipped)."""
     lines = [ln for ln in text.splitlines() if ln.strip() and not ln.strip().startswith("#")]
     head = re.match(r"^def (\w+)\(\):$", lines[0])
     assert head, lines[0]
     assert lines[-2] == "end" and lines[-1] == f"{head.group(1)}()"
     moves = []
     for line in lines[1:-2]:
+        if line.strip().startswith(("set_tcp(", "set_payload(")):
+            continue
         m = MOVEJ.match(line)
         assert m, f"not a movej call: {line!r}"
         moves.append(
@@ -68,9 +71,10 @@ def parse_urscript(text: str) -> list[tuple[list[float], float, float]]:
 
 def test_urscript_is_one_movej_per_waypoint(recording: Path, tmp_path: Path) -> None:
     """The program is exactly the standing waypoints' movej calls, in order, with the recorded
-    joint angles, the asked speed and acceleration, and the base poses as comments."""
-    out = export_urscript(
-        recording, tmp_path / "p.script", speed_rad_s=0.5, acceleration_rad_s2=0.8
+    joint angles, the asked speed and acceleration (the first move at a quarter of them), and
+    every base move as a comment."""
+    out = export_any(
+        recording, "urscript", tmp_path / "p.script", speed_rad_s=0.5, acceleration_rad_s2=0.8
     )
     text = out.read_text()
     moves = parse_urscript(text)
@@ -78,8 +82,9 @@ def test_urscript_is_one_movej_per_waypoint(recording: Path, tmp_path: Path) -> 
     for k, (q, a, v) in enumerate(moves):
         want = synthetic_waypoint(k, 0)
         assert np.allclose(q, want.q_rad, atol=1e-8, rtol=0)
-        assert (a, v) == (0.8, 0.5)
-        assert f"x={want.base_pose_world[0]:.4f} m" in text
+        assert (a, v) == ((0.2, 0.125) if k == 0 else (0.8, 0.5))
+        if k > 0:
+            assert f"x={want.base_pose_world[0]:.4f} m" in text
     assert "wp 4" not in text
 
 

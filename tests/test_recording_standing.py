@@ -86,10 +86,12 @@ def _consumers(path: Path, tmp_path: Path) -> dict[str, list[int]]:
     table = export_recording(path, "csv", tmp_path / f"{path.stem}.csv").read_text()
     out["export csv"] = [int(row["index"]) for row in csv.DictReader(io.StringIO(table))]
     script = export_recording(path, "urscript", tmp_path / f"{path.stem}.script").read_text()
+    # A program's moves name their waypoints by label (unique here): `  # step i: move "w20"`
+    index_of = {w.label: w.index for w in load_recording(path).waypoints}
     out["export urscript"] = [
-        int(line.split()[2].rstrip(":"))
+        index_of[line.split('"')[1]]
         for line in script.splitlines()
-        if line.startswith("  # waypoint ")
+        if line.startswith("  # step ") and ": move " in line
     ]
     app = ReplayApp(path, port=0)
     try:
@@ -100,7 +102,7 @@ def _consumers(path: Path, tmp_path: Path) -> dict[str, list[int]]:
     finally:
         app.stop()
     report = execute_recording(path, out=tmp_path / f"{path.stem}-replay.mcap")
-    out["execute"] = [a.index for a in report.arrivals]
+    out["execute"] = [index_of[a.label] for a in report.arrivals]
     return out
 
 
