@@ -40,6 +40,7 @@ from teachapp.runtime.control_protocol import (
     Halted,
     LastTick,
     LogEvent,
+    MarkAction,
     MarkWaypoint,
     ReadyReport,
     RecentEvents,
@@ -47,11 +48,13 @@ from teachapp.runtime.control_protocol import (
     ResetProtectiveStop,
     ResetStats,
     SetParams,
+    SetPartMass,
     Shutdown,
     StartRecording,
     Stats,
     StopRecording,
     TickStatus,
+    ToggleGripper,
     Waypoints,
     ZeroBias,
     check_command,
@@ -114,7 +117,7 @@ class _Host:
         if spec.backend_factory is None:
             from teachapp.robot.sim import SimulatedChimera
 
-            backend: RobotBackend = SimulatedChimera(spec.desc)
+            backend: RobotBackend = SimulatedChimera(spec.desc, part=spec.sim_part)
         else:
             backend = spec.backend_factory(spec.desc)
         set_operator = getattr(backend, "set_operator", None)
@@ -242,6 +245,17 @@ class _Host:
     def _mark_waypoint(self, cmd: MarkWaypoint) -> WaypointRecord:
         wp: WaypointRecord = self.on_control(lambda loop: loop.mark_waypoint(cmd.label))
         return wp
+
+    def _toggle_gripper(self, cmd: ToggleGripper) -> WaypointRecord:
+        wp: WaypointRecord = self.on_control(lambda loop: loop.toggle_gripper(cmd.label))
+        return wp
+
+    def _mark_action(self, cmd: MarkAction) -> WaypointRecord:
+        wp: WaypointRecord = self.on_control(lambda loop: loop.mark_action(cmd.action, cmd.label))
+        return wp
+
+    def _set_part_mass(self, cmd: SetPartMass) -> None:
+        self.on_control(lambda loop: loop.set_part_mass(cmd.mass_kg))
 
     def _remove_last_waypoint(self, cmd: RemoveLastWaypoint) -> int | None:
         index: int | None = self.on_control(lambda loop: loop.remove_last_waypoint())
@@ -416,6 +430,9 @@ HANDLERS: dict[type[Command[Any]], Callable[[_Host, Any], Any]] = {
     LogEvent: _Host._log_event,
     Bias: _Host._bias,
     MarkWaypoint: _Host._mark_waypoint,
+    ToggleGripper: _Host._toggle_gripper,
+    MarkAction: _Host._mark_action,
+    SetPartMass: _Host._set_part_mass,
     RemoveLastWaypoint: _Host._remove_last_waypoint,
     Waypoints: _Host._waypoints,
     RecentEvents: _Host._recent_events,

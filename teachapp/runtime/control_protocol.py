@@ -35,8 +35,15 @@ from numpy.typing import NDArray
 from teachapp.control.params import ControllerParams
 from teachapp.errors import RobotError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
+from teachapp.recording.records import (
+    EventLevel,
+    EventRecord,
+    TickRecord,
+    WaypointAction,
+    WaypointRecord,
+)
 from teachapp.robot.backend import RobotBackend
+from teachapp.robot.sim import SimPart
 from teachapp.runtime.realtime import JitterStats
 from teachapp.safety.config import SafetyConfig
 
@@ -72,6 +79,8 @@ class ControlSpec:
     """Ask for SCHED_FIFO (best effort, :mod:`teachapp.runtime.priority`)."""
     watchdog_s: float = WATCHDOG_S
     """[s] server silence after which the hand is released and the robot halted."""
+    sim_part: SimPart | None = None
+    """The part in the simulated cell (the simulator only)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -226,6 +235,28 @@ class MarkWaypoint(Command[WaypointRecord]):
     """Mark the current pose as a waypoint."""
 
     label: str
+
+
+@dataclass(frozen=True)
+class ToggleGripper(Command[WaypointRecord]):
+    """``G``: close the gripper when open, open it when closed; the waypoint carrying it."""
+
+    label: str
+
+
+@dataclass(frozen=True)
+class MarkAction(Command[WaypointRecord]):
+    """A waypoint carrying a wait or a set-output action."""
+
+    action: WaypointAction
+    label: str
+
+
+@dataclass(frozen=True)
+class SetPartMass(Command[None]):
+    """Declare the part's mass [kg]: the payload while the gripper is closed."""
+
+    mass_kg: float
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import viser
 from teachapp.control.params import ControllerParams
 from teachapp.errors import TeachappError
 from teachapp.geometry.rotation import xyzw_to_wxyz
-from teachapp.recording.records import EventRecord
+from teachapp.recording.records import ActionKind, EventRecord, WaypointAction
 from teachapp.webapp.access import ControlGate, TokenLike
 from teachapp.webapp.camera import frame_box, set_initial_camera
 from teachapp.webapp.commands import KeyCommands
@@ -160,6 +160,7 @@ class TeachApp:
                 gui,
                 {
                     "waypoint": self.on_waypoint,
+                    "gripper": self.on_gripper,
                     "record": self.on_record,
                     "undo": self.on_undo,
                     "stop": self.on_stop,
@@ -177,6 +178,8 @@ class TeachApp:
                 self.on_zero_ft(event.client_id, event.client)
 
             self.zero_ft_button.on_click(on_zero_click)
+        with gui.add_folder("Task actions", order=1):
+            self._build_action_gui(gui)
         with gui.add_folder("Singularities", order=2):
             self.gauges = SingularityGauges(gui)
         with gui.add_folder("Live plot", order=3):
@@ -372,7 +375,86 @@ class TeachApp:
         except Exception:  # the client left meanwhile
             pass
 
+    def _build_action_gui(self, gui: Any) -> None:
+        """Part mass, and the buttons that add a wait or a set-output waypoint."""
+        self.part_mass = gui.add_number(
+            "Part mass [kg]",
+            0.0,
+            min=0.0,
+            max=50.0,
+            step=0.1,
+            hint="The payload while the gripper is closed (else: zero the FT sensor hands-off).",
+        )
+        self.wait_s = gui.add_number("Wait [s]", 1.0, min=0.0, max=3600.0, step=0.1)
+        self.add_wait_button = gui.add_button("Add wait", icon=viser.Icon.CLOCK)
+        self.output_target = gui.add_dropdown("Output", ("tool", "cabinet"), initial_value="tool")
+        self.output_index = gui.add_number("Output index", 0, min=0, max=7, step=1)
+        self.output_value = gui.add_checkbox("Output value", True)
+        self.add_output_button = gui.add_button("Add set output", icon=viser.Icon.PLUG)
+
+        def on_mass(event: Any) -> None:
+            self.on_part_mass(event.client_id, event.client, float(self.part_mass.value))
+
+        def on_wait(event: Any) -> None:
+            action = WaypointAction(ActionKind.WAIT, wait_s=float(self.wait_s.value))
+            self.on_action(event.client_id, event.client, action)
+
+        def on_output(event: Any) -> None:
+            action = WaypointAction(
+                ActionKind.SET_OUTPUT,
+                output_target=str(self.output_target.value),
+                output_index=int(self.output_index.value),
+                output_value=bool(self.output_value.value),
+            )
+            self.on_action(event.client_id, event.client, action)
+
+        self.part_mass.on_update(on_mass)
+        self.add_wait_button.on_click(on_wait)
+        self.add_output_button.on_click(on_output)
+
     # --- actions (keys and buttons) -------------------------------------------------------
+    def on_gripper(self, client_id: int | None, client: Any) -> None:
+        """G: toggle the gripper at the current pose (a waypoint carrying the action)."""
+        if not self._may_act(client_id, client):
+            return
+        try:
+            wp = self.session.toggle_gripper()
+        except TeachappError as exc:
+            notify(client, "Gripper", str(exc), "red")
+            return
+        self.scene.add_waypoint(wp)
+        what = wp.action.describe()
+        if wp.action.kind is ActionKind.GRIPPER_CLOSE and float(self.part_mass.value) <= 0.0:
+            notify(
+                client,
+                f"Waypoint #{wp.index + 1}: {what}",
+                "No part mass declared: let go of the arm and zero the FT sensor (hands off).",
+                "yellow",
+                4.0,
+            )
+            return
+        notify(client, f"Waypoint #{wp.index + 1}: {what}", "At the current pose.", "blue", 1.5)
+
+    def on_action(self, client_id: int | None, client: Any, action: WaypointAction) -> None:
+        """Add wait / Add set output: a waypoint carrying the action at the current pose."""
+        if not self._may_act(client_id, client):
+            return
+        try:
+            wp = self.session.mark_action(action)
+        except (TeachappError, ValueError) as exc:
+            notify(client, "Action refused", str(exc), "red")
+            return
+        self.scene.add_waypoint(wp)
+        notify(client, f"Waypoint #{wp.index + 1}: {action.describe()}", "", "blue", 1.5)
+
+    def on_part_mass(self, client_id: int | None, client: Any, mass_kg: float) -> None:
+        if not self._may_act(client_id, client):
+            return
+        try:
+            self.session.set_part_mass(mass_kg)
+        except (TeachappError, ValueError) as exc:
+            notify(client, "Part mass refused", str(exc), "red")
+
     def on_waypoint(self, client_id: int | None, client: Any) -> None:
         if not self._may_act(client_id, client):
             return

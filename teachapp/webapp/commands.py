@@ -4,6 +4,7 @@ visible button, both calling the same handler.
 | key   | action                                                  |
 |-------|---------------------------------------------------------|
 | W     | mark a waypoint at the current pose                     |
+| G     | gripper: close when open, open when closed (a waypoint) |
 | R     | start / stop recording                                  |
 | U     | remove the last waypoint (an event; history is kept)    |
 | Space | stop: release the hand and halt the robot               |
@@ -64,6 +65,12 @@ class Action:
 
 ACTIONS: tuple[Action, ...] = (
     Action("waypoint", "Mark waypoint", "W", "Store the current pose as the next waypoint."),
+    Action(
+        "gripper",
+        "Gripper open/close",
+        "G",
+        "Close the gripper when open, open it when closed: a waypoint that carries the action.",
+    ),
     Action("record", "Start/stop recording", "R", "Record the demonstration to an MCAP file."),
     Action("undo", "Remove last waypoint", "U", "Remove the last waypoint (kept in history)."),
     Action("stop", "STOP", "space", "Release the hand and halt the robot.", debounce=False),
@@ -72,6 +79,7 @@ ACTIONS: tuple[Action, ...] = (
 
 ICONS: dict[str, Any] = {
     "waypoint": viser.Icon.MAP_PIN,
+    "gripper": viser.Icon.HAND_GRAB,
     "record": viser.Icon.PLAYER_RECORD,
     "undo": viser.Icon.ARROW_BACK_UP,
     "stop": viser.Icon.HAND_STOP,

@@ -67,8 +67,10 @@ class StatusPanel:
         if tick.fault:
             state += f" · fault: {tick.fault}"
         rec = f"● recording → {recording}" if recording else "not recording (R to start)"
+        grip = "closed" if tick.gripper_closed else "open"
         text = (
             f"**Robot:** {state}  \n**Recording:** {rec}  \n**Waypoints:** {n_waypoints}  \n"
+            f"**Gripper:** {grip} (G)  \n"
             f"r = {tick.r_m:.3f} m · |f_ext| = "
             f"{float(np.linalg.norm(tick.wrench_ext_base[:3])):.1f} N"
         )

@@ -348,6 +348,8 @@ class RobotScene:
             name, axes_length=0.08, axes_radius=0.006, wxyz=wxyz, position=position
         )
         text = f"#{wp.index + 1}" + (f" {wp.label}" if wp.label else "")
+        if wp.action.describe():
+            text += f" [{wp.action.describe()}]"
         label = self.server.scene.add_label(f"{name}/label", text, position=(0.0, 0.0, 0.06))
         self.waypoint_nodes[wp.index] = (frame, label)
 

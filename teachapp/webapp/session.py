@@ -32,9 +32,16 @@ from teachapp.control.params import ControllerParams, GuardProfileName, load_par
 from teachapp.errors import RecordingError, TeachappError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.part_file import RECORDING_FAILED
-from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
+from teachapp.recording.records import (
+    EventLevel,
+    EventRecord,
+    TickRecord,
+    WaypointAction,
+    WaypointRecord,
+)
 from teachapp.robot.backend import RobotBackend
 from teachapp.robot.operator import SpringHand
+from teachapp.robot.sim import SimPart
 from teachapp.runtime.control_protocol import (
     Bias,
     ControlSpec,
@@ -43,15 +50,18 @@ from teachapp.runtime.control_protocol import (
     Halted,
     LastTick,
     LogEvent,
+    MarkAction,
     MarkWaypoint,
     RemoveLastWaypoint,
     ResetProtectiveStop,
     ResetStats,
     SetParams,
+    SetPartMass,
     StartRecording,
     Stats,
     StopRecording,
     TickStatus,
+    ToggleGripper,
     Waypoints,
     ZeroBias,
 )
@@ -95,6 +105,24 @@ def serve_params(path: Path | None) -> tuple[ControllerParams, str]:
         return params.model_copy(update=update), "file"
     update["guard_profile"] = SERVE_GUARD_PROFILE
     return params.model_copy(update=update), "default"
+
+
+SIM_PART_KG = 2.0  # [kg] the simulated cell's part
+SIM_PART_BELOW_M = 0.15  # [m] it lies this far below the start pose's TCP
+
+
+def sim_part_below_start(desc: RobotDescription) -> SimPart:
+    """The simulated cell's part: 2 kg, 15 cm below the TCP of the start pose (base at the
+    origin), so G closes on it after a short move down and its weight drifts the arm when no
+    part mass is declared."""
+    from teachapp.kinematics.mobile_manipulator import ArmKinematics
+    from teachapp.robot.sim import start_pose_behind
+
+    p = ArmKinematics(desc).update(start_pose_behind(desc)).p_ee_base_m
+    return SimPart(
+        mass_kg=SIM_PART_KG,
+        position_world_m=(float(p[0]), float(p[1]), float(p[2]) - SIM_PART_BELOW_M),
+    )
 
 
 def default_task_name(now: float | None = None) -> str:
@@ -167,6 +195,7 @@ class TeachSession:
             backend_factory=backend_factory,
             safety=(safety or SafetyConfig()) if supervised else None,
             realtime=realtime,
+            sim_part=sim_part_below_start(desc) if backend_factory is None else None,
         )
         self.view = ViewSink(rate_hz=self.rate_hz / spec.forward_every, decimation=1)
         self.recent_events: deque[EventRecord] = deque(maxlen=200)
@@ -299,6 +328,19 @@ class TeachSession:
     def mark_waypoint(self, label: str = "") -> WaypointRecord:
         """Store the current pose as a waypoint (on the control thread, between two ticks)."""
         return self.process.call(MarkWaypoint(label))
+
+    def toggle_gripper(self, label: str = "") -> WaypointRecord:
+        """``G``: close the gripper when open, open when closed, at the current pose; the
+        waypoint that carries the action (the payload follows the declared part mass)."""
+        return self.process.call(ToggleGripper(label))
+
+    def mark_action(self, action: WaypointAction, label: str = "") -> WaypointRecord:
+        """A waypoint carrying a wait or set-output action, at the current pose."""
+        return self.process.call(MarkAction(action, label))
+
+    def set_part_mass(self, mass_kg: float) -> None:
+        """Declare the mass of the part the gripper picks up [kg]."""
+        self.process.call(SetPartMass(float(mass_kg)))
 
     def remove_last_waypoint(self) -> int | None:
         """Withdraw the last waypoint (an event); its index, or None if there is none."""
