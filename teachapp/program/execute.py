@@ -35,6 +35,7 @@ from teachapp.program.run import (
     StepArrival,
     run_to_end,
 )
+from teachapp.program.validate import require_valid
 from teachapp.recording.records import TickSink, WaypointRecord
 from teachapp.robot.backend import RobotBackend
 
@@ -134,8 +135,12 @@ def record_run(
     progress: Callable[[str], None] | None = None,
     on_wait: Callable[[ProgramRun], None] | None = None,
 ) -> ExecutionReport:
-    """Run ``program`` on ``backend`` (connected) and record the run to ``out`` (a new file)."""
+    """Run ``program`` on ``backend`` (connected) and record the run to ``out`` (a new file).
+    An invalid program is refused before the file is created."""
     from teachapp.recording.writer import DemoRecorder
+
+    q_start = np.asarray(backend.read_state().q_rad, float)
+    require_valid(program, params=params, q_start_rad=q_start, origin=f"program {program.name!r}")
 
     recorder = DemoRecorder.create(
         out,
