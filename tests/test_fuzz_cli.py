@@ -19,7 +19,7 @@ from hypothesis import strategies as st
 from teachapp.cli.bench_cmd import BENCHES
 from teachapp.cli.main import main
 
-SCENARIOS = ("straight-pull", "straight-push", "curved-pull", "elbow", "wrist")
+SCENARIOS = ("straight-pull", "straight-push", "curved-pull", "elbow", "wrist", "pick-place")
 _fuzz = settings(
     max_examples=40, suppress_health_check=[HealthCheck.function_scoped_fixture], deadline=None
 )

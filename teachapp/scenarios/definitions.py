@@ -146,13 +146,13 @@ def _wrist(desc: RobotDescription) -> ScenarioSetup:
 
 
 PICK_PLACE_PART_KG = 2.0  # [kg] the simulated part's mass
-PICK_PLACE_CARRY_M = 0.45  # [m] how far the hand carries the part along −x_W
+PICK_PLACE_CARRY_M = 0.35  # [m] how far the hand carries the part along −x_W
 
 
 def _pick_place(desc: RobotDescription) -> ScenarioSetup:
     """Approach, grip, lift, carry (the base follows in Pull-Mode), place, release, retreat.
 
-    The hand keeps the TCP's start orientation; every pose is held 1 s so the arm settles
+    The hand keeps the TCP's start orientation; every pose is held 0.8 s so the arm settles
     before the waypoint is marked (at the end of each hold)."""
     q0 = start_pose_behind(desc)
     p0, R0, _ = _tcp_world(desc, q0)
@@ -167,14 +167,14 @@ def _pick_place(desc: RobotDescription) -> ScenarioSetup:
     marks: list[tuple[float, str]] = []
     gripper: list[tuple[float, str, bool]] = []
     t = _START_S
-    hold = 1.0  # [s]
+    hold = 0.8  # [s]
     for label, point, move_s in (
-        ("approach", approach, 1.0),
-        ("grasp", grasp, 1.5),
-        ("lift", lift, 1.5),
+        ("approach", approach, 0.8),
+        ("grasp", grasp, 1.2),
+        ("lift", lift, 1.2),
         ("carry", carry, PICK_PLACE_CARRY_M / 0.15),
-        ("place", place, 1.5),
-        ("retreat", retreat, 1.5),
+        ("place", place, 1.2),
+        ("retreat", retreat, 1.2),
     ):
         t += move_s
         frames.append((t, point))
@@ -190,7 +190,7 @@ def _pick_place(desc: RobotDescription) -> ScenarioSetup:
     released = t + 0.2
     hand = SpringHand(stiffness_n_m=400.0, stiffness_rot_nm_rad=8.0, force_max_n=60.0)
     hand.follow(keyframe_path(frames, R_world=R0, release_s=released))
-    end = released + 2.0  # [s] the retreat pose is held: a shorter settle suffices
+    end = released + 1.5  # [s] the retreat pose is held: a shorter settle suffices
     part = SimPart(
         mass_kg=PICK_PLACE_PART_KG,
         position_world_m=(float(grasp[0]), float(grasp[1]), float(grasp[2])),
