@@ -207,3 +207,12 @@ def test_export_and_run_refuse_a_bad_program(
         assert "Traceback" not in err
     assert script.read_text() == "keep"
     assert not run_out.exists()
+
+
+def test_the_published_schema_is_the_models() -> None:
+    """docs/program.schema.json is the model's JSON schema (regenerate it when the model
+    changes: `json.dumps(program_json_schema(), indent=2)`)."""
+    from teachapp.program.model import program_json_schema
+
+    published = Path(__file__).parent.parent / "docs" / "program.schema.json"
+    assert json.loads(published.read_text()) == program_json_schema()
