@@ -210,7 +210,7 @@ def register(app: typer.Typer) -> None:
         execute: bool = typer.Option(
             False,
             "--execute",
-            help="Run the waypoint program on the simulated robot and record it.",
+            help="Run the recording's program on the simulated robot and record it.",
         ),
         out: Path | None = typer.Option(
             None, "--out", "-o", help="--execute: the new recording (default: NAME-replay.mcap)."
@@ -233,8 +233,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Replay a recording in the browser, or (--execute) run its waypoints on the simulator.
 
-        --execute: a smooth joint trajectory through the waypoints within the joint speed and
-        acceleration limits, the base driven to each waypoint's base pose, recorded to --out.
+        --execute: the recording's program (a joint move per waypoint, its actions) run by the
+        executor of `teachapp run`: the base driven to each waypoint's base pose, then the arm,
+        within the joint limits; recorded to --out.
 
         Example: teachapp replay recordings/pull.mcap --execute --out recordings/pull-replay.mcap
         """

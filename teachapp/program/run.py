@@ -368,7 +368,10 @@ class ProgramRun:
             f"(step {first[0]})",
             EventLevel.WARN,
         )
-        self._next_phase(state)
+        try:
+            self._next_phase(state)
+        except (_RunFailed, RobotError) as exc:
+            self._fail(str(exc))
         return self.findings
 
     def next_step(self) -> None:
@@ -416,7 +419,7 @@ class ProgramRun:
                 elif t_s < phase.duration_s - 0.5 * self.backend.period_s:
                     break
                 self._next_phase(state)
-        except _RunFailed as exc:
+        except (_RunFailed, RobotError) as exc:  # e.g. a backend without a gripper
             self._fail(str(exc))
             return self.status
         if self._phase is None:
