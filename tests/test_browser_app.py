@@ -298,6 +298,18 @@ def test_keys_r_www_r_make_recording_with_three_waypoints(live: tuple[TeachServe
     assert len(load_recording(new).waypoints) == 3
 
 
+def test_key_g_closes_then_opens_the_gripper(live: tuple[TeachServer, Any]) -> None:
+    """G in the page: a waypoint carrying gripper_close and the gripper closed; G again opens."""
+    ts, page = live
+    for want in ("gripper_close", "gripper_open"):
+        n = len(ts.session.waypoints)
+        time.sleep(ts.app.commands.debounce.window_s + 0.15)
+        page.keyboard.press("g")
+        wait_until(lambda n=n: len(ts.session.waypoints) == n + 1, what=f"G ({want})")
+        assert ts.session.waypoints[-1].action.kind.value == want
+    wait_until(lambda: not ts.session.last_tick().gripper_closed, what="gripper open")
+
+
 def test_closing_the_page_releases_the_hand(live: tuple[TeachServer, Any]) -> None:
     """The holder's browser goes away while holding the hand: the hand is released, the robot
     halted (zero joint speed) and control is free."""
