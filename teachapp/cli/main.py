@@ -42,6 +42,7 @@ COMMANDS: dict[str, str] = {
     "label": "recording_cmd",
     "trim": "recording_cmd",
     "replay": "recording_cmd",
+    "run": "run_cmd",
     "serve": "serve_cmd",
     "robot-check": "robot_cmd",
     "bench": "bench_cmd",

@@ -7,6 +7,8 @@ Example::
     teachapp label recordings/pull.mcap --success --task "pull the cart" --note "clean take"
     teachapp trim recordings/pull.mcap --out recordings/pull-trimmed.mcap
     teachapp export recordings/pull.mcap --format urscript --out pull.script
+    teachapp export recordings/pick.mcap --format program --out pick.program.json
+    teachapp export pick.program.json --format urscript --load socket
     teachapp recover recordings/pull.mcap.part
     teachapp replay recordings/pull.mcap --execute --out recordings/pull-replay.mcap
 
@@ -25,7 +27,7 @@ import typer
 
 from teachapp.errors import InvalidInputError
 
-_FORMATS = "json, csv, urscript, viser, trajectory or lerobot"
+_FORMATS = "json, csv, urscript, program, viser, trajectory or lerobot"
 
 
 def _fmt_bytes(n: int) -> str:
@@ -132,7 +134,9 @@ def register(app: typer.Typer) -> None:
     @app.command("export")
     def export(
         files: list[Path] = typer.Argument(
-            ..., help="A recording (.mcap); several for --format lerobot (one episode each)."
+            ...,
+            help="A recording (.mcap) or a program (.program.json); several recordings for "
+            "--format lerobot (one episode each).",
         ),
         fmt: str = typer.Option(..., "--format", "-f", help=f"Output format: {_FORMATS}."),
         out: Path | None = typer.Option(
@@ -145,13 +149,27 @@ def register(app: typer.Typer) -> None:
             False, "--force", help="Overwrite an existing output file (never a dataset folder)."
         ),
         speed: float | None = typer.Option(
-            None, "--speed", help="URScript: joint speed v of every movej [rad/s] (default 1.05)."
+            None, "--speed", help="urscript/program: speed v of every joint move [rad/s]."
         ),
         acceleration: float | None = typer.Option(
-            None, "--acceleration", help="URScript: joint acceleration a [rad/s²] (default 1.4)."
+            None,
+            "--acceleration",
+            help="urscript/program: acceleration a of every joint move [rad/s²].",
         ),
-        blend: float = typer.Option(
-            0.0, "--blend", help="URScript: blend radius r [m] (default 0)."
+        blend: float | None = typer.Option(
+            None, "--blend", help="urscript/program: blend radius r of every joint move [m]."
+        ),
+        load: str = typer.Option(
+            "polyscope",
+            "--load",
+            help="urscript: 'polyscope' (a Script node: ends with the call NAME()) or 'socket' "
+            "(sent to the controller's port 30001/30002: no trailing call).",
+        ),
+        part_mass: float | None = typer.Option(
+            None,
+            "--part-mass",
+            help="program/urscript of a recording: the part's mass [kg] (default: as declared "
+            "in the recording, else 0).",
         ),
         rate: float | None = typer.Option(
             None, "--rate", help="trajectory: resample at this rate [Hz] (default: every tick)."
@@ -164,15 +182,19 @@ def register(app: typer.Typer) -> None:
             False, "--include-failed", help="lerobot: keep the episodes labelled failed."
         ),
     ) -> None:
-        """Export a recording: its waypoints (JSON, CSV, URScript, a viser scene), its dense
-        trajectory, or several recordings as one LeRobot dataset.
+        """Export a recording or a program: waypoints or steps (JSON, CSV), URScript, an
+        editable program, a viser scene, the dense trajectory, or several recordings as one
+        LeRobot dataset.
 
-        JSON/CSV: per waypoint index, label, time, joints (actual_q_0..5), TCP pose, base pose.
-        URScript: a runnable program, one movej per waypoint, base poses as comments.
+        program: the demonstration as an editable, versioned program (NAME.program.json).
+        urscript: a runnable .script (def NAME(): … end), joint moves as movej, linear as
+        movel, gripper actions as tool outputs. JSON/CSV of a recording: its waypoints with
+        their actions; of a program: its steps with motion parameters and actions. A program
+        is validated first: an invalid one is refused and nothing is written.
         trajectory: every tick (or --rate HZ) of joints and base; CSV, or parquet for .parquet.
         lerobot: a LeRobot v3.0 dataset folder, one episode per recording (docs/datasets.md).
 
-        Example: teachapp export a.mcap b.mcap --format lerobot --out datasets/pick --fps 50
+        Example: teachapp export recordings/pick.mcap --format program --out pick.program.json
         """
         from teachapp.cli.exports import FORMATS, MULTI_FILE_FORMATS, export_recording
 
@@ -198,6 +220,8 @@ def register(app: typer.Typer) -> None:
                 f"--format {fmt} takes one recording, not {len(files)} "
                 "(only --format lerobot takes several)"
             )
+        if part_mass is not None and not (0.0 <= part_mass <= 50.0):
+            raise InvalidInputError(f"--part-mass must be in [0, 50] kg, not {part_mass}")
         target = export_recording(
             files[0],
             fmt,
@@ -207,6 +231,8 @@ def register(app: typer.Typer) -> None:
             speed_rad_s=speed,
             blend_m=blend,
             rate_hz=rate,
+            load=load,
+            part_mass_kg=part_mass,
         )
         typer.echo(f"wrote {target}")
 
@@ -289,7 +315,7 @@ def register(app: typer.Typer) -> None:
         execute: bool = typer.Option(
             False,
             "--execute",
-            help="Run the waypoint program on the simulated robot and record it.",
+            help="Run the recording's program on the simulated robot and record it.",
         ),
         out: Path | None = typer.Option(
             None, "--out", "-o", help="--execute: the new recording (default: NAME-replay.mcap)."
@@ -312,8 +338,9 @@ def register(app: typer.Typer) -> None:
     ) -> None:
         """Replay a recording in the browser, or (--execute) run its waypoints on the simulator.
 
-        --execute: a smooth joint trajectory through the waypoints within the joint speed and
-        acceleration limits, the base driven to each waypoint's base pose, recorded to --out.
+        --execute: the recording's program (a joint move per waypoint, its actions) run by the
+        executor of `teachapp run`: the base driven to each waypoint's base pose, then the arm,
+        within the joint limits; recorded to --out.
 
         Example: teachapp replay recordings/pull.mcap --execute --out recordings/pull-replay.mcap
         """
