@@ -34,6 +34,7 @@ from teachapp.recording.records import EventRecord
 from teachapp.webapp.access import ControlGate, TokenLike
 from teachapp.webapp.camera import frame_box, set_initial_camera
 from teachapp.webapp.commands import KeyCommands
+from teachapp.webapp.ghost import GhostRobot
 from teachapp.webapp.gui import (
     LivePlot,
     ParamsPanel,
@@ -42,6 +43,7 @@ from teachapp.webapp.gui import (
     legend_markdown,
 )
 from teachapp.webapp.liveness import PING_PERIOD_S, PONG_DEADLINE_S, LivenessWatchdog
+from teachapp.webapp.program_panel import ProgramPanel
 from teachapp.webapp.recordings_panel import RecordingsPanel
 from teachapp.webapp.robot_model import view_urdf
 from teachapp.webapp.scene import RobotScene
@@ -128,10 +130,11 @@ class TeachApp:
         params = session.params
         server.gui.configure_theme(control_width="large", dark_mode=False)
         self._framed = False  # the first tick sets the first view (see draw)
+        urdf = view_urdf(session.desc)
         self.scene = RobotScene(
             server,
             session.desc,
-            view_urdf(session.desc),
+            urdf,
             r_inner_m=params.r_inner_m,
             r_outer_m=params.r_outer_m,
         )
@@ -145,6 +148,7 @@ class TeachApp:
             "/hand_spring", np.zeros((1, 2, 3)), (220, 30, 30), thickness=0.006, visible=False
         )
         self.gizmo.on_update(self._on_gizmo)
+        self.ghost = GhostRobot(server, session.desc, urdf)
         self._build_gui()
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
@@ -190,6 +194,17 @@ class TeachApp:
                 on_apply=self._on_params,
                 on_error=self._on_params_error,
                 defaults=serve_default_params(),
+            )
+        with gui.add_folder("Program", order=5.5, expand_by_default=False):
+            self.program = ProgramPanel(
+                gui,
+                directory=self.session.recordings_dir,
+                desc=self.session.desc,
+                may_act=self._may_act,
+                notify=notify,
+                current_tick=self.session.last_tick,
+                params=lambda: self.session.params,
+                ghost=self.ghost,
             )
         with gui.add_folder("Recordings", order=6):
             self.recordings = RecordingsPanel(
@@ -401,6 +416,7 @@ class TeachApp:
             else:
                 final = self.session.stop_recording()
                 self.recordings.refresh()
+                self.program.refresh_sources()
                 name = final.name if final is not None else "?"
                 notify(client, "Recording saved", name, "green", 3.0)
         except TeachappError as exc:
