@@ -35,6 +35,10 @@ from teachapp.runtime.control_protocol import (
     Bias,
     Command,
     ControlSpec,
+    DriveNextStep,
+    DriveSpeed,
+    DriveState,
+    DriveStatus,
     Grab,
     Halt,
     Halted,
@@ -48,8 +52,10 @@ from teachapp.runtime.control_protocol import (
     ResetStats,
     SetParams,
     Shutdown,
+    StartDrive,
     StartRecording,
     Stats,
+    StopDrive,
     StopRecording,
     TickStatus,
     Waypoints,
@@ -188,8 +194,15 @@ class _Host:
         return halted
 
     def _grab(self, cmd: Grab) -> None:
-        """The operator takes the hand: undo an operator stop."""
-        self.on_control(lambda loop: loop.resume() if loop.halted else None)
+        """The operator takes the hand: a program run stops (the hand guides, not the
+        program); an operator stop is undone."""
+
+        def run(loop: Any) -> None:
+            loop.stop_drive()
+            if loop.halted:
+                loop.resume()
+
+        self.on_control(run)
 
     def _reset_protective_stop(self, cmd: ResetProtectiveStop) -> None:
         self.on_control(lambda loop: (loop.reset_protective_stop(), loop.resume()))
@@ -324,6 +337,39 @@ class _Host:
 
         self.runner.submit(run)  # not waited for: this is the writer thread
 
+    def _start_drive(self, cmd: StartDrive) -> DriveState:
+        from teachapp.runtime.drive import DriveSlot
+
+        slot = DriveSlot(self.loop, cmd.factory)  # built here, not between two ticks
+        state: DriveState = self.on_control(lambda loop: loop.start_drive(slot))
+        return state
+
+    def _drive_next_step(self, cmd: DriveNextStep) -> DriveState | None:
+        def run(loop: Any) -> DriveState | None:
+            if loop.drive is not None:
+                loop.drive.next_step()
+            return loop.drive_state
+
+        state: DriveState | None = self.on_control(run)
+        return state
+
+    def _stop_drive(self, cmd: StopDrive) -> DriveState | None:
+        state: DriveState | None = self.on_control(lambda loop: loop.stop_drive())
+        return state
+
+    def _drive_speed(self, cmd: DriveSpeed) -> DriveState | None:
+        def run(loop: Any) -> DriveState | None:
+            if loop.drive is not None:
+                loop.drive.set_speed(cmd.fraction)
+            return loop.drive_state
+
+        state: DriveState | None = self.on_control(run)
+        return state
+
+    def _drive_status(self, cmd: DriveStatus) -> DriveState | None:
+        state: DriveState | None = self.on_control(lambda loop: loop.drive_state)
+        return state
+
     def _stats(self, cmd: Stats) -> JitterStats:
         return self.runner.stats()
 
@@ -425,6 +471,11 @@ HANDLERS: dict[type[Command[Any]], Callable[[_Host, Any], Any]] = {
     Stats: _Host._stats,
     ResetStats: _Host._reset_stats,
     Shutdown: _Host._shutdown,
+    StartDrive: _Host._start_drive,
+    DriveNextStep: _Host._drive_next_step,
+    StopDrive: _Host._stop_drive,
+    DriveSpeed: _Host._drive_speed,
+    DriveStatus: _Host._drive_status,
 }
 """Command → handler; checked now, at import (:func:`check_handlers`)."""
 check_handlers(HANDLERS)

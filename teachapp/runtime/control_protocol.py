@@ -35,8 +35,14 @@ from numpy.typing import NDArray
 from teachapp.control.params import ControllerParams
 from teachapp.errors import RobotError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.recording.records import EventLevel, EventRecord, TickRecord, WaypointRecord
+from teachapp.recording.records import (
+    EventLevel,
+    EventRecord,
+    TickRecord,
+    WaypointRecord,
+)
 from teachapp.robot.backend import RobotBackend
+from teachapp.runtime.drive import DriveFactory, DriveState
 from teachapp.runtime.realtime import JitterStats
 from teachapp.safety.config import SafetyConfig
 
@@ -275,6 +281,39 @@ class ResetStats(Command[None]):
 @dataclass(frozen=True)
 class Shutdown(Command[Path | None]):
     """Finish the recording, stop the robot, end the process; the recording's final path."""
+
+
+# --- drives: something that moves the robot instead of the controller (a program run) ---------
+
+
+@dataclass(frozen=True)
+class StartDrive(Command[DriveState]):
+    """Build the drive and start it (its own errors, e.g. an invalid program, come back);
+    refused while another drive runs or the robot is in a protective stop."""
+
+    factory: DriveFactory
+
+
+@dataclass(frozen=True)
+class DriveNextStep(Command[DriveState | None]):
+    """Single-step: go on with the next step; the drive's state (None: no drive)."""
+
+
+@dataclass(frozen=True)
+class StopDrive(Command[DriveState | None]):
+    """Stop the drive now (the robot halts; the controller takes over at rest)."""
+
+
+@dataclass(frozen=True)
+class DriveSpeed(Command[DriveState | None]):
+    """Speed override in (0, 1] from the drive's next move on."""
+
+    fraction: float
+
+
+@dataclass(frozen=True)
+class DriveStatus(Command[DriveState | None]):
+    """The drive's state (the last one, after it ended), None before the first drive."""
 
 
 # --- field checks -------------------------------------------------------------------------------

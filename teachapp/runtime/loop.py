@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 
 from teachapp.control.params import ControllerParams
 from teachapp.control.step import Controller, StepDiagnostics, controller_step
+from teachapp.errors import RobotError
 from teachapp.geometry.rotation import (
     matrix_about_z,
     quat_xyzw_from_matrix,
@@ -63,6 +64,7 @@ from teachapp.recording.records import (
 )
 from teachapp.recording.standing import REMOVAL_EVENT_KIND, removal_text
 from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
+from teachapp.runtime.drive import DriveSlot, DriveState
 
 if TYPE_CHECKING:  # the safety package may not exist yet; only its API is used
     from teachapp.safety.supervisor import SafetySupervisor
@@ -99,6 +101,8 @@ class ControlLoop:
         """Waypoints marked and not removed, in order."""
         self._n_marked = 0
         self._halted = False
+        self._drive: DriveSlot | None = None
+        self._last_drive_state: DriveState | None = None
         self._last_state: RobotState | None = None
         self._last_tick: TickRecord | None = None
         self._prev_mode: str | None = None
@@ -156,6 +160,7 @@ class ControlLoop:
         :meth:`resume` its limiter ramps up from rest, not down from the last command.
         """
         self._halted = True
+        self.stop_drive()
         self.backend.stop()
         if self.supervisor is not None:
             self.supervisor.stop_now()
@@ -175,7 +180,15 @@ class ControlLoop:
 
     # --- the tick -----------------------------------------------------------------------------
     def tick(self) -> TickRecord:
-        """One control tick (module docstring); returns the TickRecord it gave every sink."""
+        """One control tick (module docstring); returns the TickRecord it gave every sink.
+
+        While a drive runs (:meth:`start_drive`) the drive ticks instead of the controller and
+        the latest tick is returned (the drive's, or the last one before it for a period it did
+        not record)."""
+        if self._drive is not None:
+            latest = self._drive.tick()
+            if latest is not None:
+                return latest
         state = self.backend.read_state()
         t_ns = state.t_ns
         wrench = state.wrench_sensor
@@ -195,11 +208,7 @@ class ControlLoop:
             wrench = wrench - payload_wrench_sensor(kin, self._held_mass_kg)
         command, diag = controller_step(kin, wrench, self.controller.gains)
         qd_cmd = command.qd_rad_s  # what the controller asked for (recorded as qd_cmd_rad_s)
-        if not ok or self._halted or state.protective_stop:
-            command = RobotCommand.zero()
-        if sup is not None:
-            command = sup.limit_command(command, state)
-        applied = self.backend.send_command(command)
+        applied = self.send_guarded(command, state, ok)
 
         record = self._record(state, kin, diag, qd_cmd, applied, fault)
         self._events(state, diag)
@@ -208,6 +217,73 @@ class ControlLoop:
         for sink in self._sinks:
             sink.log_tick(record)
         return record
+
+    def send_guarded(self, command: RobotCommand, state: RobotState, ok: bool) -> RobotCommand:
+        """Send ``command`` as every command is sent: zero when the input was rejected
+        (``ok = False``), the loop halted or the robot in a protective stop; then through the
+        supervisor's limiter (if any). What the backend applied."""
+        if not ok or self._halted or state.protective_stop:
+            command = RobotCommand.zero()
+        if self.supervisor is not None:
+            command = self.supervisor.limit_command(command, state)
+        return self.backend.send_command(command)
+
+    # --- drives (a program run) -----------------------------------------------------------------
+    @property
+    def drive(self) -> DriveSlot | None:
+        """The drive that ticks instead of the controller, if one runs."""
+        return self._drive
+
+    @property
+    def drive_state(self) -> DriveState | None:
+        """The running drive's state, else the last drive's (None before the first)."""
+        return self._drive.state() if self._drive is not None else self._last_drive_state
+
+    def start_drive(self, slot: DriveSlot) -> DriveState:
+        """Let the drive of ``slot`` (:class:`teachapp.runtime.drive.DriveSlot`, built on this
+        loop) move the robot from the next tick on; undoes an operator stop. Refused while a
+        drive runs or the robot is in a protective stop; the drive's own errors at its start
+        propagate and nothing moves."""
+        if self._drive is not None:
+            raise RobotError("a program is running already: stop it first")
+        state = self._last_state if self._last_state is not None else self.backend.read_state()
+        if state.protective_stop:
+            raise RobotError("the robot is in a protective stop: reset it (P) first")
+        slot.start()
+        self.resume()
+        self._drive = slot
+        return slot.state()
+
+    def stop_drive(self) -> DriveState | None:
+        """Stop the running drive (the robot halts; the controller takes over at rest)."""
+        if self._drive is None:
+            return None
+        self._drive.stop()
+        return self.end_drive()
+
+    def end_drive(self) -> DriveState | None:
+        """The drive is over: the controller has the robot again from the next tick."""
+        if self._drive is None:
+            return None
+        self._last_drive_state = self._drive.state()
+        self._drive = None
+        if self.supervisor is not None:
+            self.supervisor.stop_now()  # the limiter ramps up from rest again
+        return self._last_drive_state
+
+    def publish_tick(self, record: TickRecord) -> None:
+        """A tick of a drive: the loop's latest and every sink's."""
+        self._last_tick = record
+        for sink in self._sinks:
+            sink.log_tick(record)
+
+    def publish_waypoint(self, waypoint: WaypointRecord) -> None:
+        for sink in self._sinks:
+            sink.log_waypoint(waypoint)
+
+    def note_state(self, state: RobotState) -> None:
+        """The latest state a drive read (for waypoints marked meanwhile)."""
+        self._last_state = state
 
     def _record(
         self,

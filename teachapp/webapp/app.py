@@ -205,6 +205,7 @@ class TeachApp:
                 current_tick=self.session.last_tick,
                 params=lambda: self.session.params,
                 ghost=self.ghost,
+                runner=self.session,
             )
         with gui.add_folder("Recordings", order=6):
             self.recordings = RecordingsPanel(
@@ -425,7 +426,8 @@ class TeachApp:
     def on_stop(self, client_id: int | None, client: Any) -> None:
         """STOP is allowed from every browser."""
         self._dragging = False
-        self.session.stop()
+        self.session.stop()  # also ends a program run
+        self.program.stop_preview()
         notify(client, "Stopped", "Hand released, robot halted.", "red", 2.0)
 
     def on_reset(self, client_id: int | None, client: Any) -> None:

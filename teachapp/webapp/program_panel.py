@@ -23,16 +23,20 @@ at the step. Selecting a move shows the ghost robot (:mod:`teachapp.webapp.ghost
 from __future__ import annotations
 
 import threading
+import time
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
+import numpy as np
 import viser
 
 from teachapp.control.params import ControllerParams
 from teachapp.errors import InvalidInputError, TeachappError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.program import editing
+from teachapp.program.drive import program_drive_factory
 from teachapp.program.editing import EditHistory
 from teachapp.program.from_recording import program_of_recording
 from teachapp.program.model import (
@@ -47,8 +51,16 @@ from teachapp.program.model import (
     load_program,
     save_program,
 )
-from teachapp.program.validate import Finding, FindingCode, Severity, validate_program
+from teachapp.program.run import FINISHED_STATES, ProgramRun, RunOptions
+from teachapp.program.validate import (
+    Finding,
+    FindingCode,
+    Severity,
+    require_valid,
+    validate_program,
+)
 from teachapp.recording.records import TickRecord
+from teachapp.runtime.drive import DriveFactory, DriveState
 from teachapp.webapp.ghost import GhostRobot
 
 NO_PROGRAM = "(none)"
@@ -70,6 +82,73 @@ _COLOURS = {Severity.ERROR: "#c62828", Severity.WARNING: "#b26a00"}
 
 MayAct = Callable[[int | None, Any], bool]
 Notify = Callable[[Any, str, str, Any], None]
+
+RUN_POLL_S = 0.25  # [s] the run's state on the page is refreshed this often while it runs
+PREVIEW_RATE_HZ = 25.0  # [Hz] ghost poses per second of the preview
+PREVIEW_MAX_S = 600.0  # [s] a preview longer than this is cut (a program of ten minutes)
+
+
+class ProgramRunner(Protocol):
+    """What the page runs a program on (:class:`teachapp.webapp.session.TeachSession`)."""
+
+    def start_drive(self, factory: DriveFactory) -> DriveState: ...
+    def drive_next_step(self) -> DriveState | None: ...
+    def stop_drive(self) -> DriveState | None: ...
+    def set_drive_speed(self, fraction: float) -> DriveState | None: ...
+    def drive_state(self) -> DriveState | None: ...
+
+
+def run_text(state: DriveState | None) -> str:
+    """The run's state for the panel."""
+    if state is None:
+        return "Not run yet."
+    step = f" · step {state.step_index + 1}" if state.step_index is not None else ""
+    return (
+        f"**Run:** {state.status.replace('_', ' ')}{step} · {100 * state.speed:.0f} %  \n"
+        f"{_escape(state.text)}"
+    )
+
+
+def preview_poses(
+    program: Program,
+    desc: RobotDescription,
+    q_start_rad: Any,
+    base_start_world: Any,
+    options: RunOptions,
+    params: ControllerParams,
+    *,
+    rate_hz: float = PREVIEW_RATE_HZ,
+    max_s: float = PREVIEW_MAX_S,
+) -> list[tuple[Any, Any]]:
+    """(q [rad], base pose (x, y, θ)) at ``rate_hz`` of ``program`` run by the executor
+    (:class:`~teachapp.program.run.ProgramRun`, as ``teachapp run`` runs it) on a simulated
+    robot that starts where the real one is: what the ghost shows before the run."""
+    from teachapp.robot.sim import SimulatedChimera
+
+    sim = SimulatedChimera(
+        desc,
+        q0_rad=np.asarray(q_start_rad, dtype=float),
+        base_pose0_world=np.asarray(base_start_world, dtype=float),
+    )
+    sim.connect()
+    try:
+        run = ProgramRun(
+            program, sim, replace(options, single_step=False), params=params, validate=False
+        )
+        run.start()
+        every = max(1, round(1.0 / (rate_hz * sim.period_s)))
+        poses: list[tuple[Any, Any]] = []
+        for k in range(int(max_s / sim.period_s)):
+            if run.tick() in FINISHED_STATES:
+                break
+            if k % every == 0:
+                state = sim.read_state()
+                poses.append((np.array(state.q_rad), np.array(state.base_pose_world)))
+        state = sim.read_state()
+        poses.append((np.array(state.q_rad), np.array(state.base_pose_world)))
+        return poses
+    finally:
+        sim.disconnect()
 
 
 def step_summary(steps: list[Step], index: int) -> str:
@@ -140,6 +219,7 @@ class ProgramPanel:
         current_tick: Callable[[], TickRecord | None],
         params: Callable[[], ControllerParams],
         ghost: GhostRobot | None = None,
+        runner: ProgramRunner | None = None,
     ) -> None:
         self.directory = Path(directory)
         self.desc = desc
@@ -148,6 +228,7 @@ class ProgramPanel:
         self.current_tick = current_tick
         self.params = params
         self.ghost = ghost
+        self.runner = runner
         self.history: EditHistory | None = None
         self.path: Path | None = None
         """The program file the editor reads and writes (``NAME.program.json``)."""
@@ -156,6 +237,9 @@ class ProgramPanel:
         self._disk_mtime_ns: int | None = None
         self._lock = threading.RLock()
         self._showing = False
+        self._poll: threading.Thread | None = None
+        self._preview_stop = threading.Event()
+        self._preview: threading.Thread | None = None
 
         self.source = gui.add_dropdown(
             "Recording", self.sources(), hint="The recording whose program to edit."
@@ -175,6 +259,11 @@ class ProgramPanel:
         self.action = gui.add_dropdown("Action", tuple(ACTIONS))
         self.insert_button = gui.add_button("Insert action after step")
         self.history_buttons = gui.add_button_group("Edit", ("Undo", "Redo"))
+        self.run_buttons = gui.add_button_group("Run", ("Preview", "Run", "Step", "Stop"))
+        self.run_speed: Any = gui.add_slider(
+            "Run speed [%]", 5, 100, 5, 25, hint="Of each step's own speed and acceleration."
+        )
+        self.run_status = gui.add_markdown(run_text(None))
 
         self.file_buttons.on_click(self._on_file)
         self.step.on_update(self._on_select)
@@ -187,6 +276,8 @@ class ProgramPanel:
         self.reteach_button.on_click(self._on_reteach)
         self.insert_button.on_click(self._on_insert)
         self.history_buttons.on_click(self._on_history)
+        self.run_buttons.on_click(self._on_run)
+        self.run_speed.on_update(self._on_speed)
         self._show()
 
     # --- what there is to open ----------------------------------------------------------------
@@ -424,6 +515,160 @@ class ProgramPanel:
             self._clamp_selection()
             self._show()
 
+    # --- running --------------------------------------------------------------------------------
+    def _options(self, *, single_step: bool) -> RunOptions:
+        return RunOptions(speed=float(self.run_speed.value) / 100.0, single_step=single_step)
+
+    def _checked_program(self, client: Any) -> tuple[Program, TickRecord] | None:
+        """The program, valid from the robot's pose (``teachapp run``'s check), and that pose."""
+        program = self.program
+        if program is None:
+            self.notify(client, "No program", "Open a program first.", "yellow")
+            return None
+        tick = self.current_tick()
+        if tick is None:
+            self.notify(client, "Not run", "The robot has not reported a pose yet.", "red")
+            return None
+        try:
+            require_valid(
+                program, params=self.params(), q_start_rad=np.asarray(tick.q_rad, dtype=float)
+            )
+        except InvalidInputError as exc:
+            self.notify(client, "Not run", str(exc), "red")
+            return None
+        return program, tick
+
+    def run(
+        self, client_id: int | None, client: Any = None, *, single_step: bool = False
+    ) -> DriveState | None:
+        """Run the program on the robot from where it is, as ``teachapp run`` does (holder
+        only): validated first; the first move slowly. STOP, grabbing the hand or *Stop* end it.
+        """
+        if not self.may_act(client_id, client):
+            return None
+        if self.runner is None:
+            self.notify(client, "Not run", "This page has no robot to run on.", "red")
+            return None
+        checked = self._checked_program(client)
+        if checked is None:
+            return None
+        self.stop_preview()
+        program, _ = checked
+        factory = program_drive_factory(
+            program, self._options(single_step=single_step), self.params()
+        )
+        try:
+            state = self.runner.start_drive(factory)
+        except TeachappError as exc:
+            self.notify(client, "Not run", str(exc), "red")
+            return None
+        self._show_run(state)
+        self._start_polling()
+        self.notify(client, "Program running", "STOP (Space) halts it.", "blue")
+        return state
+
+    def step_run(self, client_id: int | None, client: Any = None) -> DriveState | None:
+        """Single-step: start a run that waits after every step, or go on with the next."""
+        if self.runner is None or not self.may_act(client_id, client):
+            return None
+        state = self.runner.drive_state()
+        if state is not None and not state.finished:
+            state = self.runner.drive_next_step()
+            self._show_run(state)
+            return state
+        return self.run(client_id, client, single_step=True)
+
+    def stop(self, client_id: int | None = None, client: Any = None) -> DriveState | None:
+        """Stop the run and the preview (every page may)."""
+        self.stop_preview()
+        if self.runner is None:
+            return None
+        try:
+            state = self.runner.stop_drive()
+        except TeachappError as exc:
+            self.notify(client, "Stop failed", str(exc), "red")
+            return None
+        self._show_run(state if state is not None else self.runner.drive_state())
+        return state
+
+    def set_speed(self, percent: float, client_id: int | None, client: Any = None) -> None:
+        if self.runner is None or not self.may_act(client_id, client):
+            return
+        state = self.runner.drive_state()
+        if state is not None and not state.finished:
+            self._show_run(self.runner.set_drive_speed(float(percent) / 100.0))
+
+    def _show_run(self, state: DriveState | None) -> None:
+        text = run_text(state)
+        if self.run_status.content != text:
+            self.run_status.content = text
+
+    def _start_polling(self) -> None:
+        if self._poll is not None and self._poll.is_alive():
+            return
+        self._poll = threading.Thread(target=self._poll_run, name="teachapp-run", daemon=True)
+        self._poll.start()
+
+    def _poll_run(self) -> None:
+        while self.runner is not None:
+            try:
+                state = self.runner.drive_state()
+            except TeachappError:
+                return
+            self._show_run(state)
+            if state is None or state.finished:
+                return
+            time.sleep(RUN_POLL_S)
+
+    # --- preview ----------------------------------------------------------------------------------
+    def preview(self, client_id: int | None, client: Any = None) -> list[Any] | None:
+        """Show the run on the ghost robot first: the executor on a simulated robot from the
+        robot's pose, its poses played at the run speed (holder only). Returns the poses."""
+        if self.ghost is None or not self.may_act(client_id, client):
+            return None
+        checked = self._checked_program(client)
+        if checked is None:
+            return None
+        program, tick = checked
+        self.stop_preview()
+        try:
+            poses = preview_poses(
+                program,
+                self.desc,
+                tick.q_rad,
+                tick.base_pose_world,
+                self._options(single_step=False),
+                self.params(),
+            )
+        except TeachappError as exc:
+            self.notify(client, "No preview", str(exc), "red")
+            return None
+        self._preview_stop.clear()
+        self._preview = threading.Thread(
+            target=self._play, args=(poses,), name="teachapp-preview", daemon=True
+        )
+        self._preview.start()
+        seconds = len(poses) / PREVIEW_RATE_HZ
+        self.notify(client, "Preview", f"The ghost runs the program: {seconds:.1f} s.", "blue")
+        return poses
+
+    def _play(self, poses: list[tuple[Any, Any]]) -> None:
+        assert self.ghost is not None
+        t0 = time.monotonic()
+        for k, (q, base) in enumerate(poses):
+            if self._preview_stop.wait(max(0.0, t0 + k / PREVIEW_RATE_HZ - time.monotonic())):
+                return
+            self.ghost.show(q, base)
+        self._preview_stop.wait(1.0)  # the end pose for a moment, then the selected step again
+        if not self._preview_stop.is_set():
+            self._show()
+
+    def stop_preview(self) -> None:
+        self._preview_stop.set()
+        if self._preview is not None:
+            self._preview.join(timeout=1.0)
+            self._preview = None
+
     # --- findings and view ----------------------------------------------------------------------
     def _findings_of(self, program: Program) -> list[Finding]:
         return validate_program(program, params=self.params())
@@ -529,6 +774,21 @@ class ProgramPanel:
             self.delete(self.selected, event.client_id, event.client)
         else:
             self.move(self.selected, -1 if choice == "Up" else 1, event.client_id, event.client)
+
+    def _on_run(self, event: Any) -> None:
+        choice = event.target.value
+        if choice == "Preview":
+            self.preview(event.client_id, event.client)
+        elif choice == "Run":
+            self.run(event.client_id, event.client)
+        elif choice == "Step":
+            self.step_run(event.client_id, event.client)
+        else:
+            self.stop(event.client_id, event.client)
+
+    def _on_speed(self, event: Any) -> None:
+        if not self._ignored(event):
+            self.set_speed(float(self.run_speed.value), event.client_id, event.client)
 
     def _on_history(self, event: Any) -> None:
         if event.target.value == "Undo":

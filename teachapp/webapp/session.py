@@ -38,6 +38,9 @@ from teachapp.robot.operator import SpringHand
 from teachapp.runtime.control_protocol import (
     Bias,
     ControlSpec,
+    DriveNextStep,
+    DriveSpeed,
+    DriveStatus,
     Grab,
     Halt,
     Halted,
@@ -48,13 +51,16 @@ from teachapp.runtime.control_protocol import (
     ResetProtectiveStop,
     ResetStats,
     SetParams,
+    StartDrive,
     StartRecording,
     Stats,
+    StopDrive,
     StopRecording,
     TickStatus,
     Waypoints,
     ZeroBias,
 )
+from teachapp.runtime.drive import DriveFactory, DriveState
 from teachapp.runtime.process import ControlProcess
 from teachapp.runtime.realtime import JitterStats
 from teachapp.safety.config import SafetyConfig
@@ -321,6 +327,27 @@ class TeachSession:
     def reset_stats(self) -> None:
         """Restart the jitter statistics (so that start-up is not measured)."""
         self.process.call(ResetStats())
+
+    # --- program runs (drives) ---------------------------------------------------------------
+    def start_drive(self, factory: DriveFactory) -> DriveState:
+        """Let ``factory``'s drive (a program run) move the robot instead of the controller
+        (:mod:`teachapp.runtime.drive`); its errors (an invalid program) come back, nothing
+        moves then. Grabbing the hand or STOP ends it."""
+        self.hand.release()
+        return self.process.call(StartDrive(factory), timeout_s=10.0)
+
+    def drive_next_step(self) -> DriveState | None:
+        return self.process.call(DriveNextStep())
+
+    def stop_drive(self) -> DriveState | None:
+        return self.process.call(StopDrive())
+
+    def set_drive_speed(self, fraction: float) -> DriveState | None:
+        return self.process.call(DriveSpeed(float(fraction)))
+
+    def drive_state(self) -> DriveState | None:
+        """The running drive's state, else the last one's (None before the first)."""
+        return self.process.call(DriveStatus())
 
     # --- recording ------------------------------------------------------------------------
     @property
