@@ -244,7 +244,7 @@ class ProgramPanel:
         self.source = gui.add_dropdown(
             "Recording", self.sources(), hint="The recording whose program to edit."
         )
-        self.file_buttons = gui.add_button_group("Program", ("Open", "Save"))
+        self.file_buttons = gui.add_button_group("File", ("Open", "Save"))
         self.steps_view = gui.add_html(steps_html(Program(name="empty"), [], 0))
         self.step: Any = gui.add_dropdown("Step", (NO_PROGRAM,), hint="The step the fields edit.")
         self.label: Any = gui.add_text("Label", "", hint="The step's name.")
