@@ -39,7 +39,7 @@ def demo_program(desc: RobotDescription) -> Program:
         tcp, base = taught_pose(desc, q, (0.0, 0.0, 0.0))
         return MoveStep(
             label=label,
-            q_rad=tuple(float(v) for v in q),  # type: ignore[arg-type]
+            q_rad=tuple(float(v) for v in q),
             tcp_pose=tcp,
             base_pose_world=base,
             blend_m=blend_m,
