@@ -49,8 +49,8 @@ def demo_program(desc: RobotDescription) -> Program:
         name="pick_part",
         robot=desc,
         steps=[
-            move([0.0, 0.2, -0.3, 0.1, 0.0, 0.0], "above part"),
-            move([0.0, 0.3, -0.35, 0.05, 0.0, 0.0], "at part", blend_m=0.02),
+            move([0.5, 0.2, -0.3, 0.1, 0.0, 0.0], "above part"),
+            move([0.7, 0.35, -0.45, 0.1, 0.0, 0.0], "at part", blend_m=0.02),
             GripperStep(action="close", label="grasp"),
             move([0.6, 0.1, -0.2, 0.1, 0.0, 0.3], "above bin"),
             WaitStep(seconds=0.5),
@@ -86,7 +86,8 @@ def editor_screenshot(path: str | Path, *, width: int = 1400, height: int = 1000
             ts.app.liveness.stop()  # a picture, not a safety check (see bench/web.py)
             panel = ts.app.program
             # Fold the panels above the editor, unfold the editor (clicks on their titles).
-            for title in ("Singularities", "Live plot", "Arrows and colours", "Program"):
+            folded = ("Control", "Teach", "Task actions", "Singularities", "Live plot")
+            for title in (*folded, "Arrows and colours", "Program"):
                 page.get_by_text(title, exact=True).first.dispatch_event("click", timeout=180_000)
             panel.open("pick_part", cid, None)
             panel.select(1)
