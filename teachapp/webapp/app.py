@@ -35,6 +35,7 @@ from teachapp.runtime.loop import ENABLE_EVENT_KIND
 from teachapp.webapp.access import ControlGate, TokenLike
 from teachapp.webapp.camera import frame_box, set_initial_camera
 from teachapp.webapp.commands import KeyCommands
+from teachapp.webapp.ghost import GhostRobot
 from teachapp.webapp.gui import (
     LivePlot,
     ParamsPanel,
@@ -44,6 +45,7 @@ from teachapp.webapp.gui import (
 )
 from teachapp.webapp.label_panel import LabelPanel
 from teachapp.webapp.liveness import PING_PERIOD_S, PONG_DEADLINE_S, LivenessWatchdog
+from teachapp.webapp.program_panel import ProgramPanel
 from teachapp.webapp.recordings_panel import RecordingsPanel
 from teachapp.webapp.robot_model import view_urdf
 from teachapp.webapp.scene import RobotScene
@@ -133,10 +135,11 @@ class TeachApp:
         params = session.params
         server.gui.configure_theme(control_width="large", dark_mode=False)
         self._framed = False  # the first tick sets the first view (see draw)
+        urdf = view_urdf(session.desc)
         self.scene = RobotScene(
             server,
             session.desc,
-            view_urdf(session.desc),
+            urdf,
             r_inner_m=params.r_inner_m,
             r_outer_m=params.r_outer_m,
         )
@@ -150,6 +153,7 @@ class TeachApp:
             "/hand_spring", np.zeros((1, 2, 3)), (220, 30, 30), thickness=0.006, visible=False
         )
         self.gizmo.on_update(self._on_gizmo)
+        self.ghost = GhostRobot(server, session.desc, urdf)
         self._build_gui()
         server.on_client_connect(self._on_connect)
         server.on_client_disconnect(self._on_disconnect)
@@ -200,6 +204,18 @@ class TeachApp:
                 defaults=serve_default_params(),
             )
         self.label_panel = LabelPanel(gui, may_act=self._may_act, order=5.5)  # after a stop
+        with gui.add_folder("Program", order=5.6, expand_by_default=False):
+            self.program = ProgramPanel(
+                gui,
+                directory=self.session.recordings_dir,
+                desc=self.session.desc,
+                may_act=self._may_act,
+                notify=notify,
+                current_tick=self.session.last_tick,
+                params=lambda: self.session.params,
+                ghost=self.ghost,
+                runner=self.session,
+            )
         with gui.add_folder("Recordings", order=6):
             self.recordings = RecordingsPanel(
                 self.server,
@@ -491,6 +507,7 @@ class TeachApp:
                 self.recordings.refresh()
                 if final is not None:
                     self.label_panel.show_for(final, self.task.value)
+                self.program.refresh_sources()
                 name = final.name if final is not None else "?"
                 notify(client, "Recording saved", name, "green", 3.0)
         except TeachappError as exc:
@@ -499,7 +516,8 @@ class TeachApp:
     def on_stop(self, client_id: int | None, client: Any) -> None:
         """STOP is allowed from every browser."""
         self._dragging = False
-        self.session.stop()
+        self.session.stop()  # also ends a program run
+        self.program.stop_preview()
         notify(client, "Stopped", "Hand released, robot halted.", "red", 2.0)
 
     def on_reset(self, client_id: int | None, client: Any) -> None:
