@@ -188,19 +188,26 @@ EVENTS = [
 ]
 
 
+HAND_S, EVENT_S = 1.5, 2.0  # [s] on the emulator's clock
+
+
 @pytest.mark.parametrize(("event", "condition"), EVENTS)
 def test_injected_state_halts_the_loop_and_nothing_resumes(
     event: str, condition: RobotCondition
 ) -> None:
     """Hand guiding under a steady pull: the injected state is reported with its condition,
     the control loop commands zero from then on and the arm stays put while the pull goes on."""
-    args = ("--hand-wrench", f"{PULL}@3-60", "--inject", f"{event}@4.5")
+    # The emulator's clock starts when it is ready; connecting takes ~0.1 s of it (idle
+    # machine), so the hand starts pulling well after the tare, and the event comes once the
+    # pull moves the arm. 0.6 s after the event leave 300 ticks, the last 100 checked.
+    args = ("--hand-wrench", f"{PULL}@{HAND_S}-60", "--inject", f"{event}@{EVENT_S}")
     with ur_emulator(*args) as emu, looping(emu) as (loop, backend):
-        before = run_loop(loop, 4.4)
+        assert t_s(backend.read_state()) < HAND_S, "tared after the hand acted: too slow a start"
+        before = run_loop(loop, EVENT_S - 0.1)
         watchdog = [line for line in emu.lines if "watchdog" in line]
         assert not before[-1].protective_stop, (backend.read_state().status, watchdog)
         assert float(np.abs(before[-1].qd_rad_s).max()) > 1e-3, "the pull must move the arm"
-        after = run_loop(loop, 6.0, wall_s=3.0)
+        after = run_loop(loop, EVENT_S + 0.6, wall_s=1.5)
         state = backend.read_state()
         assert state.protective_stop
         assert state.status.condition is condition, state.status
@@ -214,8 +221,9 @@ def test_recovery_only_on_reset_after_urs_5_s() -> None:
     """After a protective stop: unlocked elsewhere (the pendant), teaching still does not
     resume; reset before UR's 5 s is refused; after it: unlock, script uploaded again, watchdog
     armed again, re-tare, and commands move the arm again."""
-    with ur_emulator("--inject", "protective-stop@3") as emu, connected(emu) as backend:
-        states = feed(backend, np.zeros(6), 3.3)
+    with ur_emulator("--inject", "protective-stop@1") as emu, connected(emu) as backend:
+        assert t_s(backend.read_state()) < 1.0, "connected after the stop: too slow a start"
+        states = feed(backend, np.zeros(6), 1.3)
         watchdog = [line for line in emu.lines if "watchdog" in line]
         assert states[-1].status.condition is RobotCondition.PROTECTIVE_STOP, watchdog
         with pytest.raises(RobotError, match="5 s"):

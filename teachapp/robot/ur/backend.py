@@ -27,6 +27,7 @@ program stop removes it), a re-tare at standstill.
 from __future__ import annotations
 
 import math
+import threading
 import time
 from typing import Any
 
@@ -302,18 +303,14 @@ class URBackend(RobotBackend):
         up = self._link_up()
         ctl, rx, db = self._ctl, self._rx, self._db
         self._ctl = self._rx = self._db = None
-        for iface, calls in (
-            (ctl, ("speedStop", "stopScript", "disconnect") if up else ("disconnect",)),
-            (rx, ("disconnect",)),
-            (db, ("disconnect",)),
-        ):
-            if iface is None:
-                continue
-            for name in calls:
-                try:
-                    getattr(iface, name)()
-                except RuntimeError:
-                    break
+        # ur_rtde 1.6.5 sleeps a fixed 0.5 s at the end of each interface's disconnect (with
+        # the interpreter lock released): the receive interface is closed on a thread of its
+        # own, beside the control interface, so that quitting waits 0.5 s, not 1 s.
+        rx_closing = threading.Thread(target=_call_in_turn, args=(rx, ("disconnect",)))
+        rx_closing.start()
+        _call_in_turn(ctl, ("speedStop", "stopScript", "disconnect") if up else ("disconnect",))
+        rx_closing.join()
+        _call_in_turn(db, ("disconnect",))
 
     # --- internals ------------------------------------------------------------------------------
     def _open_control(self) -> Any:
@@ -401,3 +398,15 @@ def ur_backend(setup: URSetup, desc: RobotDescription) -> URBackend:
     """A fixed-base :class:`URBackend`: picklable as ``functools.partial(ur_backend, setup)``,
     the ``backend_factory`` the control process calls with the description."""
     return URBackend(desc, setup)
+
+
+def _call_in_turn(iface: Any, calls: tuple[str, ...]) -> None:
+    """Call ``iface``'s methods ``calls`` in turn (nothing for None), stopping at the first one
+    that raises: ur_rtde raises RuntimeError once its link is gone."""
+    if iface is None:
+        return
+    for name in calls:
+        try:
+            getattr(iface, name)()
+        except RuntimeError:
+            return
