@@ -129,7 +129,7 @@ class SimulatedChimera(RobotBackend):
         self._q_max_list = [float(v) for v in desc.arm.q_max_rad]
         self._qd_max_list = [float(v) for v in desc.arm.qd_max_rad_s]
         self._a2_a3_d5_m = (desc.arm.a2, desc.arm.a3, desc.arm.d5)  # plain floats for S
-        self._rng = np.random.default_rng(self.config.seed)
+        self._rng: np.random.Generator | None = None  # made at the first noisy sample
         self._bias = np.array(self.config.sensor_bias_sensor, dtype=float)
         self._has_bias = bool(np.any(self._bias != 0.0))
         self.operator: OperatorModel = operator or NoHand()
@@ -346,6 +346,8 @@ class SimulatedChimera(RobotBackend):
             wrench += self._bias
         if self.config.sensor_noise_n > 0.0:
             sigma = self.config.sensor_noise_n
+            if self._rng is None:  # numpy.random costs ≈ 16 ms to import: only when needed
+                self._rng = np.random.default_rng(self.config.seed)
             wrench += self._rng.normal(0.0, 1.0, 6) * np.array([sigma] * 3 + [0.1 * sigma] * 3)
         self._wrench_sensor = wrench
         self._seq += 1
