@@ -11,39 +11,23 @@ included); moving it pulls the tool along the move (an operator force along it).
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Iterator
-from typing import Any
+from collections.abc import Iterator
 
 import numpy as np
 import pinocchio as pin
 import pytest
 from viser import _messages
-from webapp_helpers import tick_after
+from webapp_helpers import module_server, tick_after, wait_until
 
 from teachapp.bench.silent_loss import FreezableProxy, ViserPeer
-from teachapp.safety.access import AccessToken
-from teachapp.webapp.serve import TeachServer, start_teach_server
+from teachapp.webapp.serve import TeachServer
 
 TOKEN = "gizmo-token-5"
 TURN_RAD = 0.3  # [rad] a turn of the gizmo
 MOVE_M = 0.05  # [m] a move of the gizmo
 
 
-def wait_until(cond: Callable[[], Any], what: str, timeout_s: float = 15.0) -> None:
-    t_end = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > t_end:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.005)
-
-
-@pytest.fixture(scope="module")
-def ts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TeachServer]:
-    server = start_teach_server(
-        port=0, recordings_dir=tmp_path_factory.mktemp("recordings"), token=AccessToken(TOKEN)
-    )
-    yield server
-    server.close()
+ts = module_server(TOKEN)
 
 
 class Browser:

@@ -16,12 +16,13 @@ from __future__ import annotations
 import logging
 import math
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Iterator
 from typing import Any
 
 import numpy as np
 import pytest
 from viser import _messages
+from webapp_helpers import WAIT_S, module_server, wait_until
 
 from teachapp.bench.silent_loss import FreezableProxy, ViserPeer
 from teachapp.errors import InvalidInputError
@@ -36,24 +37,7 @@ from teachapp.webapp.serve import TeachServer, start_teach_server
 
 TOKEN = "liveness-token-7"
 BUSY_PAGE_JS = "ms => { const t = performance.now(); while (performance.now() - t < ms) {} }"
-WAIT_S = 15.0  # [s] longest wait for anything (websockets' own keepalive would take 20-40 s)
-
-
-def wait_until(cond: Callable[[], Any], what: str, timeout_s: float = WAIT_S) -> None:
-    t_end = time.monotonic() + timeout_s
-    while not cond():
-        if time.monotonic() > t_end:
-            raise AssertionError(f"timed out waiting for {what}")
-        time.sleep(0.002)
-
-
-@pytest.fixture(scope="module")
-def ts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TeachServer]:
-    server = start_teach_server(
-        port=0, recordings_dir=tmp_path_factory.mktemp("recordings"), token=AccessToken(TOKEN)
-    )
-    yield server
-    server.close()
+ts = module_server(TOKEN)
 
 
 class Operator:

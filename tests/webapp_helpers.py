@@ -3,9 +3,43 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable, Iterator
 from typing import Any
 
-from teachapp.webapp.serve import TeachServer
+import pytest
+
+from teachapp.safety.access import AccessToken
+from teachapp.webapp.serve import TeachServer, start_teach_server
+
+WAIT_S = 15.0  # [s] longest wait for anything (websockets' own keepalive would take 20-40 s)
+
+
+def wait_until(cond: Callable[[], Any], what: str, timeout_s: float = WAIT_S) -> None:
+    """Poll ``cond`` every 2 ms until it is true; fail naming ``what`` after ``timeout_s``."""
+    t_end = time.monotonic() + timeout_s
+    while not cond():
+        if time.monotonic() > t_end:
+            raise AssertionError(f"timed out waiting for {what}")
+        time.sleep(0.002)
+
+
+def module_server(token: str) -> Callable[..., Iterator[TeachServer]]:
+    """A module-scoped ``ts`` fixture: one ``teachapp serve`` for the module (port 0,
+    loopback, simulated robot in its control process) with the access token ``token``.
+
+    Use as ``ts = module_server(TOKEN)`` at a test module's top level."""
+
+    @pytest.fixture(scope="module")
+    def ts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TeachServer]:
+        server = start_teach_server(
+            port=0,
+            recordings_dir=tmp_path_factory.mktemp("recordings"),
+            token=AccessToken(token),
+        )
+        yield server
+        server.close()
+
+    return ts
 
 
 class FakeClient:
