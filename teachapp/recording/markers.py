@@ -5,7 +5,9 @@
 - ``forces``: the operator force and the feedback force as arrows from the EE
   (base frame, 1 cm per N);
 - ``waypoints``: each marked waypoint as a small frame (x red, y green, z blue) and its label
-  (world frame).
+  (world frame); a withdrawn waypoint's frame and label are DELETE markers (same ns and id) in
+  every array after its withdrawal, so that a viewer that kept them drops them, also after a
+  seek past the withdrawal.
 
 Written at a low rate (10 Hz by default): the overlay is for looking, the numbers are in the
 other topics.
@@ -28,6 +30,8 @@ SPHERE = 2
 LINE_STRIP = 4
 LINE_LIST = 5
 TEXT_VIEW_FACING = 9
+ADD = 0  # visualization_msgs/msg/Marker actions
+DELETE = 2
 
 CIRCLE_SEGMENTS = 64
 FORCE_SCALE_M_PER_N = 0.01  # [m/N] arrow length per newton
@@ -57,7 +61,11 @@ class MarkerBuilder:
             ]
         )
         self.circles = [self._circle(r) for r in (r_inner_m, r_outer_m)]
-        self.waypoint_markers: list[Marker] = []
+        self._standing: list[tuple[int, Marker, Marker]] = []
+        """(WaypointRecord.index, frame, label) of each waypoint not withdrawn, in marked order."""
+        self._deleted: list[Marker] = []
+        """DELETE markers of the withdrawn waypoints' frames and labels."""
+        self._next_id = 0
 
     def _circle(self, radius_m: float) -> list[tuple[float, float, float]]:
         ax, ay, az = (float(v) for v in self.anchor_base_m)
@@ -81,30 +89,46 @@ class MarkerBuilder:
             tip = p_world + WAYPOINT_AXIS_M * R_world_tcp[:, axis]
             points += [tuple(p_world.tolist()), tuple(tip.tolist())]
             colors += [rgba, rgba]
-        n = len(self.waypoint_markers) // 2
-        self.waypoint_markers.append(
-            Marker(
-                ns="waypoints",
-                id=n,
-                type=LINE_LIST,
-                frame_id=FRAME_WORLD,
-                scale=(0.01, 0.0, 0.0),
-                points_m=points,
-                colors_rgba=colors,
-            )
+        n = self._next_id
+        self._next_id += 1
+        frame = Marker(
+            ns="waypoints",
+            id=n,
+            type=LINE_LIST,
+            frame_id=FRAME_WORLD,
+            scale=(0.01, 0.0, 0.0),
+            points_m=points,
+            colors_rgba=colors,
         )
         label_pos = (float(p_world[0]), float(p_world[1]), float(p_world[2]) + 0.06)
-        self.waypoint_markers.append(
-            Marker(
-                ns="waypoint_labels",
-                id=n,
-                type=TEXT_VIEW_FACING,
-                frame_id=FRAME_WORLD,
-                position_m=label_pos,
-                scale=(0.0, 0.0, 0.05),
-                text=f"{wp.index}: {wp.label}" if wp.label else str(wp.index),
-            )
+        label = Marker(
+            ns="waypoint_labels",
+            id=n,
+            type=TEXT_VIEW_FACING,
+            frame_id=FRAME_WORLD,
+            position_m=label_pos,
+            scale=(0.0, 0.0, 0.05),
+            text=f"{wp.index}: {wp.label}" if wp.label else str(wp.index),
         )
+        self._standing.append((wp.index, frame, label))
+
+    def remove_waypoint(self, index: int) -> None:
+        """Withdraw waypoint ``index``: the latest standing one with that index, the rule of
+        :func:`teachapp.recording.standing.standing_waypoints`. Its frame and label become
+        DELETE markers; an index that does not stand changes nothing."""
+        for k in range(len(self._standing) - 1, -1, -1):
+            if self._standing[k][0] == index:
+                _, *drawn = self._standing.pop(k)
+                self._deleted += [
+                    Marker(ns=m.ns, id=m.id, type=m.type, frame_id=m.frame_id, action=DELETE)
+                    for m in drawn
+                ]
+                return
+
+    @property
+    def waypoint_markers(self) -> list[Marker]:
+        """The standing waypoints' frames and labels, then the withdrawn ones' DELETE markers."""
+        return [m for _, frame, label in self._standing for m in (frame, label)] + self._deleted
 
     def build(self, tick: TickRecord) -> list[Marker]:
         """Markers of this instant: zones (coloured by mode), force arrows, waypoint frames."""

@@ -212,6 +212,7 @@ class McapSink:
         if event.removed_waypoint_index is not None:  # as data: docs/recording-format.md
             removal = msg.encode_waypoint_removal(t, event.removed_waypoint_index)
             self._add(TOPIC_WAYPOINT_REMOVALS, t, removal)
+            self._markers.remove_waypoint(event.removed_waypoint_index)
         self.stats.count_event(t)
 
     def _write_waypoint(self, wp: WaypointRecord) -> None:
