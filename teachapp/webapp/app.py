@@ -40,6 +40,7 @@ from teachapp.webapp.gui import (
     SingularityGauges,
     StatusPanel,
     legend_markdown,
+    notify,
 )
 from teachapp.webapp.liveness import PING_PERIOD_S, PONG_DEADLINE_S, LivenessWatchdog
 from teachapp.webapp.recordings_panel import RecordingsPanel
@@ -584,18 +585,6 @@ def bias_text(bias_sensor: Any) -> str:
 
 def panel_token(panel: ClientPanel) -> str:
     return panel.token.value if panel.token is not None else ""
-
-
-def notify(
-    client: Any, title: str, body: str, color: Any = None, auto_close_s: float | None = 3.0
-) -> None:
-    """A toast on one client's page (no-op without a client, e.g. in tests)."""
-    if client is None:
-        return
-    try:
-        client.add_notification(title, body, auto_close_seconds=auto_close_s, color=color)
-    except Exception:  # a client that just disconnected: nothing to show
-        pass
 
 
 __all__ = ["TeachApp", "bias_text", "notify"]

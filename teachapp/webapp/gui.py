@@ -25,6 +25,18 @@ from teachapp.webapp.snapshot import History
 SHOULDER_GAUGE_FULL_M = 0.5  # [m]: |S| at which the shoulder gauge is full
 
 
+def notify(
+    client: Any, title: str, body: str, color: Any = None, auto_close_s: float | None = 3.0
+) -> None:
+    """A toast on one client's page (no-op without a client, e.g. in tests)."""
+    if client is None:
+        return
+    try:
+        client.add_notification(title, body, auto_close_seconds=auto_close_s, color=color)
+    except Exception:  # a client that just disconnected: nothing to show
+        pass
+
+
 def _hex(rgb: tuple[int, int, int]) -> str:
     return "#{:02x}{:02x}{:02x}".format(*rgb)
 

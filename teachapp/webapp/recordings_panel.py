@@ -22,16 +22,12 @@ from typing import Any
 import viser
 
 from teachapp.errors import TeachappError
+from teachapp.webapp.gui import notify
 
 MAX_LISTED = 10
 
 
-def _notify(client: Any, title: str, body: str, color: Any = None) -> None:
-    if client is not None:
-        try:
-            client.add_notification(title, body, auto_close_seconds=6.0, color=color)
-        except Exception:
-            pass
+TOAST_S = 6.0  # [s] how long a toast of this panel stays
 
 
 class RecordingsPanel:
@@ -112,7 +108,7 @@ class RecordingsPanel:
                     if client is not None:
                         client.send_file_download(path.with_suffix(".viser").name, data)
             except (TeachappError, OSError) as exc:
-                _notify(client, f"{choice} failed", str(exc), "red")
+                notify(client, f"{choice} failed", str(exc), "red", TOAST_S)
 
         return callback
 
@@ -125,9 +121,9 @@ class RecordingsPanel:
 
                 out = recover(part)
             except (TeachappError, OSError, ImportError) as exc:
-                _notify(event.client, "Recovery failed", str(exc), "red")
+                notify(event.client, "Recovery failed", str(exc), "red", TOAST_S)
                 return
-            _notify(event.client, "Recovered", Path(out).name, "green")
+            notify(event.client, "Recovered", Path(out).name, "green", TOAST_S)
             self.refresh()
 
         return callback
@@ -140,7 +136,7 @@ class RecordingsPanel:
         replay.start()
         self.replays.append(replay)
         url = replay.url
-        _notify(client, "Replay ready", f"Open {url}", "blue")
+        notify(client, "Replay ready", f"Open {url}", "blue", TOAST_S)
         return url
 
     def close(self) -> None:
