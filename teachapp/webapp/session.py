@@ -169,8 +169,7 @@ class TeachSession:
             realtime=realtime,
         )
         self.view = ViewSink(rate_hz=self.rate_hz / spec.forward_every, decimation=1)
-        self.recent_events: deque[EventRecord] = deque(maxlen=200)
-        """The last events of the control loop (as they arrived here)."""
+        self._recent_events: deque[EventRecord] = deque(maxlen=200)
         self.process = ControlProcess(
             spec, on_tick=self._on_tick, on_event=self._on_event, on_waypoint=self.view.log_waypoint
         )
@@ -186,8 +185,17 @@ class TeachSession:
     def _on_tick(self, tick: Any, status: TickStatus) -> None:
         self.view.log_tick(tick)
 
+    @property
+    def recent_events(self) -> list[EventRecord]:
+        """The last 200 events of the control loop (as they arrived here), oldest first.
+
+        A copy: the event thread appends while a caller reads, and iterating the deque itself
+        meanwhile raises "deque mutated during iteration" (``list`` copies it in one C call,
+        which no other Python thread can interleave)."""
+        return list(self._recent_events)
+
     def _on_event(self, event: EventRecord) -> None:
-        self.recent_events.append(event)
+        self._recent_events.append(event)
         self.view.log_event(event)
         if event.kind == RECORDING_FAILED:  # the control process halted and let go already
             self._recording_path = None  # (no lock: start_recording may hold it, waiting for
