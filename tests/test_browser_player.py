@@ -70,10 +70,13 @@ def test_player_plays_an_exported_demo_from_file(tmp_path: Path) -> None:
             page.set_input_files("#file", str(scene))
             frame = page.frame_locator("#view")
             frame.locator("canvas").first.wait_for(timeout=60_000)
-            time.sleep(3.0)
-            img = Image.open(io.BytesIO(page.screenshot())).convert("RGB")
-            view = np.asarray(img, dtype=float)[60:, :]
-            assert float(view.std()) > 10.0
+            spread = 0.0
+            t_end = time.monotonic() + 60.0  # a page without a GPU on a busy machine is slow
+            while spread <= 10.0 and time.monotonic() < t_end:
+                img = Image.open(io.BytesIO(page.screenshot())).convert("RGB")
+                spread = float(np.asarray(img, dtype=float)[60:, :].std())
+                time.sleep(0.2)
+            assert spread > 10.0, "the scene's pixels do not vary: nothing was drawn"
             assert "playing d.viser" in page.locator("#status").inner_text()
         finally:
             browser.close()
