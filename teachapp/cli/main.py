@@ -100,8 +100,8 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the console script; returns the exit code."""
     args = sys.argv[1:] if argv is None else list(argv)
     # teachapp uses no pydantic plugin: skip pydantic's scan of every installed package's entry
-    # points at the first model class (≈ 0.15 s of each start). A user's own setting wins; an
-    # empty PYDANTIC_DISABLE_PLUGINS loads their plugins again.
+    # points at the first model class (≈ 30 ms of CPU per start). A user's own setting wins;
+    # an empty PYDANTIC_DISABLE_PLUGINS loads their plugins again.
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
     try:
         app = build_app(_modules_for(args))
