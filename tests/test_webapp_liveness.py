@@ -228,12 +228,14 @@ def test_watchdog_timing_is_validated(ts: TeachServer) -> None:
 
 @pytest.mark.browser
 def test_chromium_answers_pings_while_its_page_is_busy(tmp_path: Any) -> None:
-    """Headless Chromium through the proxy: with its page's main thread blocked for 1.5 s
-    (60 ping periods) its network stack still answers every ping (pongs keep coming, no loss,
-    the hand still held); frozen, it loses control; back, its page says why."""
+    """Headless Chromium through the proxy (control taken by the token link): with its page's
+    main thread blocked for 1.5 s (60 ping periods) its network stack still answers every ping
+    (pongs keep coming, no loss, the hand still held); frozen, it loses control; back, its page
+    says why."""
     from test_browser_app import chromium_or_skip
 
     from teachapp.webapp.headless import CHROMIUM_FLAGS
+    from teachapp.webapp.url_token import control_link
 
     executable = chromium_or_skip()
     from playwright.sync_api import sync_playwright
@@ -252,19 +254,10 @@ def test_chromium_answers_pings_while_its_page_is_busy(tmp_path: Any) -> None:
     browser = pw.chromium.launch(executable_path=executable, args=list(CHROMIUM_FLAGS))
     try:
         page = browser.new_page(viewport={"width": 1024, "height": 700})
-        page.goto(f"http://127.0.0.1:{port}")
-        take = page.get_by_role("button", name="Take control")
-        take.wait_for(timeout=180_000)  # a busy machine without a GPU is slow
-        token_input = page.locator("xpath=//label[normalize-space()='Token']/following::input[1]")
-        for _attempt in range(3):  # the token's update may reach the server after the click
-            token_input.fill(TOKEN, timeout=180_000)
-            page.wait_for_timeout(300)
-            take.click(timeout=180_000)
-            try:
-                wait_until(lambda: ts.app.gate.holder is not None, "the page to take control", 10)
-                break
-            except AssertionError:
-                continue
+        # Control by the one-click link (tested in test_browser_app.py): typing the token and
+        # clicking cost tens of seconds of playwright's waits for a page drawing 1-2 frames/s.
+        page.goto(control_link(f"http://127.0.0.1:{port}", TOKEN))
+        page.get_by_text("You hold control").first.wait_for(timeout=180_000)  # no GPU: slow
         assert ts.app.gate.holder is not None, "the page could not take control"
         client_id = ts.app.gate.holder
         assert client_id is not None
