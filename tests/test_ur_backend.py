@@ -199,7 +199,7 @@ def test_injected_state_halts_the_loop_and_nothing_resumes(
     the control loop commands zero from then on and the arm stays put while the pull goes on."""
     # The emulator's clock starts when it is ready; connecting takes ~0.1 s of it (idle
     # machine), so the hand starts pulling well after the tare, and the event comes once the
-    # pull moves the arm. 0.6 s after the event leave 300 ticks, the last 100 checked.
+    # pull moves the arm; from the first halted tick on (100 ticks at least) every tick is halted.
     args = ("--hand-wrench", f"{PULL}@{HAND_S}-60", "--inject", f"{event}@{EVENT_S}")
     with ur_emulator(*args) as emu, looping(emu) as (loop, backend):
         assert t_s(backend.read_state()) < HAND_S, "tared after the hand acted: too slow a start"
@@ -211,8 +211,13 @@ def test_injected_state_halts_the_loop_and_nothing_resumes(
         state = backend.read_state()
         assert state.protective_stop
         assert state.status.condition is condition, state.status
-        late = after[-100:]  # the last 0.2 s or more, all after the event
-        assert all(t.protective_stop for t in late)
+        first = next(k for k, t in enumerate(after) if t.protective_stop)
+        halted = after[first:]
+        while len(halted) < 100:  # a loaded machine ticks slower than 500 Hz
+            halted.append(loop.tick())
+            time.sleep(0.002)
+        assert all(t.protective_stop for t in halted)  # from the first halted tick on
+        late = halted[-100:]  # the last 0.2 s or more
         np.testing.assert_allclose(late[-1].q_rad, late[0].q_rad, atol=1e-9)
         assert "power on" not in emu.log() and "brake release" not in emu.log()
 
