@@ -209,8 +209,7 @@ class TeachSession:
         self.forwarded_rate_hz = self.rate_hz / spec.forward_every
         """Rate of the ticks that reach this process (the view, the live tap) [Hz]."""
         self.view = ViewSink(rate_hz=self.forwarded_rate_hz, decimation=1)
-        self.recent_events: deque[EventRecord] = deque(maxlen=200)
-        """The last events of the control loop (as they arrived here)."""
+        self._recent_events: deque[EventRecord] = deque(maxlen=200)
         self.last_event_text: dict[str, str] = {}
         """kind → text of the latest event of the robot's state kinds (protective_stop,
         enable_input), for the page."""
@@ -247,8 +246,17 @@ class TeachSession:
             self.live = tap
         self.live.add_transport(transport)
 
+    @property
+    def recent_events(self) -> list[EventRecord]:
+        """The last 200 events of the control loop (as they arrived here), oldest first.
+
+        A copy: the event thread appends while a caller reads, and iterating the deque itself
+        meanwhile raises "deque mutated during iteration" (``list`` copies it in one C call,
+        which no other Python thread can interleave)."""
+        return list(self._recent_events)
+
     def _on_event(self, event: EventRecord) -> None:
-        self.recent_events.append(event)
+        self._recent_events.append(event)
         if event.kind in ("protective_stop", ENABLE_EVENT_KIND):
             self.last_event_text[event.kind] = event.text
         self.view.log_event(event)
