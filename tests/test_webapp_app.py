@@ -161,7 +161,9 @@ def test_record_default_name_is_timestamped(ts: TeachServer, holder: FakeClient)
 
 def test_drag_moves_robot_and_release_stops_it(ts: TeachServer, holder: FakeClient) -> None:
     """Dragging the hand 10 cm away pulls the TCP toward it (operator force along the offset);
-    letting go zeroes the force and the joint motion."""
+    letting go zeroes the force at once and the joint motion within the limiter's braking ramp
+    (the TCP may be at its 0.25 m/s limit when let go: at the joint decelerations of
+    SafetyConfig that stops well within 0.1 s)."""
     wait_ticks(ts)
     tick = ts.session.view.latest
     assert tick is not None
@@ -178,6 +180,7 @@ def test_drag_moves_robot_and_release_stops_it(ts: TeachServer, holder: FakeClie
     assert ts.app.drag_hand(HOLDER, p0 + offset, wxyz, "end")
     tick = tick_after(ts)
     assert np.allclose(tick.wrench_ext_base, 0.0)
+    tick = tick_after(ts, 50)
     assert np.allclose(tick.qd_rad_s, 0.0, atol=1e-9)
 
 
