@@ -5,11 +5,13 @@ teaching page shows the panel for that file is in test_webapp_app.py, on its ser
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import pytest
 import viser
 from viser._gui_handles import GuiEvent
@@ -18,7 +20,9 @@ from webapp_helpers import FakeClient
 from teachapp.control.params import ControllerParams
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.label import label_path_of, read_label
+from teachapp.recording.reader import load_recording
 from teachapp.recording.synthetic import synthetic_tick
+from teachapp.recording.trim import MARGIN_S
 from teachapp.recording.writer import DemoRecorder
 from teachapp.webapp.label_panel import LabelPanel
 
@@ -82,3 +86,53 @@ def test_panel_is_hidden_until_a_recording_stops_then_saves_the_label(
         "weld",
         "burnt through",
     )
+
+
+def _idle(tick: Any) -> Any:
+    """``tick`` with no force on the hand and nothing moving."""
+    return dataclasses.replace(
+        tick,
+        qd_rad_s=np.zeros(6),
+        wrench_ext_base=np.zeros(6),
+        base_twist_base=np.zeros(2),
+    )
+
+
+def test_trim_writes_a_new_file_without_the_idle_ends_and_keeps_the_take(
+    server: viser.ViserServer, tmp_path: Path
+) -> None:
+    """1 s idle, 0.5 s of guiding, 1 s idle: *Trim* writes NAME-trimmed.mcap holding the active
+    half second plus the documented margin, the panel now names the new file, and the take is
+    untouched; a second trim of the take picks a new name."""
+    path = tmp_path / "take.mcap"
+    with DemoRecorder.create(
+        path,
+        description=RobotDescription.named(),
+        params=ControllerParams(),
+        fsync=False,
+        blocking=True,
+        task="weld",
+    ) as rec:
+        for i in range(1250):  # 2.5 s at 500 Hz
+            tick = synthetic_tick(i)
+            rec.log_tick(tick if 500 <= i < 750 else _idle(tick))
+    sha = hashlib.sha256(rec.path.read_bytes()).hexdigest()
+    allowed = {"yes": False}
+    panel = LabelPanel(server.gui, may_act=lambda _id, _client: allowed["yes"])
+    panel.show_for(rec.path, "weld")
+    client = FakeClient(HOLDER)
+    click(panel.trim_button, client, HOLDER)  # not in control: nothing written
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["take.mcap"]
+    allowed["yes"] = True
+    click(panel.trim_button, client, HOLDER)
+    out = tmp_path / "take-trimmed.mcap"
+    trimmed = load_recording(out)
+    duration_s = (trimmed.ticks[-1].t_ns - trimmed.ticks[0].t_ns) * 1e-9
+    active_s = 249 * 0.002
+    assert active_s <= duration_s <= active_s + 2 * MARGIN_S + 0.01
+    assert trimmed.ticks[0].t_ns >= int((1.0 - MARGIN_S - 0.01) * 1e9)
+    assert panel.recording == out and "take-trimmed.mcap" in panel.name.content
+    assert hashlib.sha256(rec.path.read_bytes()).hexdigest() == sha
+    panel.show_for(rec.path, "weld")
+    click(panel.trim_button, client, HOLDER)
+    assert (tmp_path / "take-trimmed-1.mcap").exists()
