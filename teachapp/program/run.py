@@ -30,7 +30,12 @@ TCP at ``speed × step.speed`` [m/s] and ``speed × step.acceleration`` [m/s²] 
 joint would pass its limit). The first move runs at ``first_move_scale`` of that. Every move is
 a stop point: blends are executed by a UR running the exported URScript, not by this executor.
 
-Tracking law per period dt (reference r(t) of the current phase):
+Tracking law per period dt (reference r(t) of the current phase). The phase's clock t runs at
+the rate the robot is let move: each period it advances by dt times the fraction of the last
+command that the backend applied (:func:`progress_fraction`; behind the safety supervisor the
+limiter scales a command down, e.g. to the TCP speed limit; at least MIN_PROGRESS), so the
+reference does not run ahead of the robot and a move's arrival is measured where the robot has
+really got to the move's end:
 
 - arm: q̇ = (q_ref(t+dt) − q_ref(t)) / dt + K_q (q_ref(t) − q), clipped to 0.98 q̇_max;
 - base (Kanayama et al. 1990, heading term not scaled by v_ref so a final turn converges at
@@ -106,6 +111,7 @@ BASE_MOVE_EPS_RAD = 1e-3  # [rad]
 REBASE_EPS = 1e-6  # [m] and [rad]: a base this close needs no re-based arm target
 ARRIVAL_JOINT_TOL_RAD = 0.01  # [rad] the arrival tolerance `run` reports against
 ARRIVAL_TCP_TOL_M = 0.002  # [m]
+MIN_PROGRESS = 0.1  # [-] the phase clock's slowest rate while anything of a command is applied
 
 
 class RunStatus(StrEnum):
@@ -319,7 +325,10 @@ class ProgramRun:
         self._o_ba = np.array(T.translation)
         self._phases: Iterator[_Phase] | None = None
         self._phase: _Phase | None = None
-        self._phase_t0_ns = 0
+        self._phase_t_s = 0.0
+        """The phase's own clock [s]: it advances at the rate the robot is let move."""
+        self._clock_t_ns = 0
+        self._progress = 1.0
         self._continue = False
         self._state: RobotState | None = None
         self._n_moves_done = 0
@@ -407,9 +416,10 @@ class ProgramRun:
                 f"{state.stop_reason or 'raised by the robot'}"
             )
             return self.status
+        self._advance_clock(state.t_ns)
         try:
             while self._phase is not None:
-                t_s = (state.t_ns - self._phase_t0_ns) * 1e-9
+                t_s = self._phase_t_s
                 phase = self._phase
                 if phase.open_ended:
                     if not self._continue:
@@ -434,19 +444,31 @@ class ProgramRun:
             )
             self.backend.send_command(RobotCommand.zero())
             return self.status
-        t_s = (state.t_ns - self._phase_t0_ns) * 1e-9
-        command = self._tracking.command(self._phase, t_s, state.q_rad, state.base_pose_world)
+        command = self._tracking.command(
+            self._phase, self._phase_t_s, state.q_rad, state.base_pose_world
+        )
         applied = self.backend.send_command(command)
+        self._progress = progress_fraction(command, applied)
         self._ticks += 1
         if self.sink is not None:
             self.sink.log_tick(self._tracking.tick_record(state, command.qd_rad_s, applied))
         return self.status
 
+    def _advance_clock(self, t_ns: int) -> None:
+        """Advance the phase's clock by the time since the last tick times the fraction of the
+        last command the robot was let do (:func:`progress_fraction`): a reference the limiter
+        slows (the TCP speed limit, the enabling input released, the loop halted) waits for the
+        robot instead of running ahead of it, so a move ends where the robot really is."""
+        self._phase_t_s += max(0, t_ns - self._clock_t_ns) * 1e-9 * self._progress
+        self._clock_t_ns = t_ns
+
     # --- phases -------------------------------------------------------------------------------
     def _next_phase(self, state: RobotState) -> None:
         assert self._phases is not None
         self._phase = next(self._phases, None)
-        self._phase_t0_ns = state.t_ns
+        self._phase_t_s = 0.0
+        self._clock_t_ns = state.t_ns
+        self._progress = 1.0
         if self._phase is not None and self._phase.open_ended:
             self.status = RunStatus.WAITING_FOR_STEP
 
@@ -733,6 +755,22 @@ class ProgramRun:
         self._new_events.append(event)
         if self.sink is not None:
             self.sink.log_event(EventRecord(t_ns, level, "program", text))
+
+
+def progress_fraction(command: RobotCommand, applied: RobotCommand) -> float:
+    """How much of ``command`` the backend applied, in [0, 1]: the projection
+    s = ⟨u_applied, u⟩ / ⟨u, u⟩ of the applied 8-vector u = (q̇ [rad/s], v [m/s], ω [rad/s])
+    on the commanded one (the safety limiter scales a command with its direction kept, so s is
+    its scale). 1 for a command at rest; never below :data:`MIN_PROGRESS`, so that a robot
+    ignoring a command it was let do (a base's dead band: it does not start below some speed,
+    stops short of its goal) cannot stall the run; the base's own tolerance check judges where
+    it stopped. While the enabling input is released the reference thus creeps on at that rate."""
+    u = np.array([*command.qd_rad_s, command.base_v_m_s, command.base_omega_rad_s], float)
+    u_applied = np.array([*applied.qd_rad_s, applied.base_v_m_s, applied.base_omega_rad_s], float)
+    norm2 = float(u @ u)
+    if not (norm2 > 1e-12 and np.all(np.isfinite(u_applied))):
+        return 1.0
+    return float(np.clip((u_applied @ u) / norm2, MIN_PROGRESS, 1.0))
 
 
 def taught_tcp_world(program: Program, step: MoveStep) -> tuple[Array, Array]:
