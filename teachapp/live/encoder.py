@@ -113,6 +113,7 @@ class LiveEncoder:
         if event.removed_waypoint_index is not None:
             removal = msg.encode_waypoint_removal(t, event.removed_waypoint_index)
             out.append(self._sample(TOPIC_WAYPOINT_REMOVALS, t, removal))
+            self._markers.remove_waypoint(event.removed_waypoint_index)  # as the recorder does
         return out
 
     def waypoint(self, waypoint: WaypointRecord) -> list[LiveSample]:
