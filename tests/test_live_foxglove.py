@@ -240,7 +240,9 @@ def test_the_robot_moves_in_the_live_joint_states(live: Live) -> None:
     assert np.ptp(q, axis=0).max() > 1e-3  # [rad] the arm moved
     t_js = [r.t_ns for r in client.messages["/joint_states"]]
     t_state = [r.t_ns for r in client.messages["/teach/state"]]
-    assert t_js == t_state
+    n = min(len(t_js), len(t_state))  # (the latest ticks' other message may be in flight)
+    assert n > 30
+    assert t_js[:n] == t_state[:n]
 
 
 def test_a_late_client_gets_the_latched_topics_once(live: Live) -> None:

@@ -64,6 +64,16 @@ def _stop_texts(ts: TeachServer) -> list[str]:
     return [e.text for e in ts.session.recent_events if e.kind == "protective_stop"]
 
 
+def _stop_texts_once_stopped(ts: TeachServer, timeout_s: float = 5.0) -> list[str]:
+    """The protective-stop texts once the stop's event reached this process (events travel on
+    their own path from the control process: the stopped tick may arrive first)."""
+    deadline = time.monotonic() + timeout_s
+    while not (texts := _stop_texts(ts)):
+        assert time.monotonic() < deadline, "no protective_stop event arrived"
+        time.sleep(0.02)
+    return texts
+
+
 def test_pull_beyond_r_o_drives_the_base_and_a_base_pause_halts_both(tmp_path: Path) -> None:
     """A 40 N pull on the tool away from the base (UR emulator: Σ_M −x from 2 s after its
     control script started) takes the EE beyond r_o: MiR-Mode, and the MiR emulator's odometry
@@ -94,8 +104,8 @@ def test_pull_beyond_r_o_drives_the_base_and_a_base_pause_halts_both(tmp_path: P
                 assert not tick.protective_stop, _stop_texts(ts)
                 assert tick.r_m > 0.8 - 0.05 and tick.mode != "ur"
                 tick = _wait_tick(ts, lambda t: t.protective_stop, 20.0)
-                texts = _stop_texts(ts)
-                assert texts and "base is not ready" in texts[-1] and "Pause" in texts[-1]
+                texts = _stop_texts_once_stopped(ts)
+                assert "base is not ready" in texts[-1] and "Pause" in texts[-1], texts
                 assert "arm is stopped too" in texts[-1]
                 with pytest.raises(RobotError, match="base is not ready"):
                     ts.session.reset_protective_stop()
@@ -123,8 +133,8 @@ def test_losing_the_base_connection_halts_the_arm_and_names_the_base(tmp_path: P
             ts = _serve(emu.host, mir.port, tmp_path)
             try:
                 _wait_tick(ts, lambda t: t.protective_stop, 20.0)
-                texts = _stop_texts(ts)
-                assert texts and "connection to the base lost" in texts[-1], texts
+                texts = _stop_texts_once_stopped(ts)
+                assert "connection to the base lost" in texts[-1], texts
                 assert "arm is stopped too" in texts[-1]
                 with pytest.raises(RobotError, match="restart teachapp"):
                     ts.session.reset_protective_stop()
