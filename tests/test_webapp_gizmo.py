@@ -27,7 +27,9 @@ TURN_RAD = 0.3  # [rad] a turn of the gizmo
 MOVE_M = 0.05  # [m] a move of the gizmo
 
 
-ts = module_server(TOKEN)
+# These tests are about the gizmo, not liveness: a peer starved of CPU on a loaded machine must
+# not lose the hand to the 60 ms liveness watchdog mid-drag (as the browser page tests do).
+ts = module_server(TOKEN, liveness_deadline_s=2.0)
 
 
 class Browser:

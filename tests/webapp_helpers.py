@@ -23,18 +23,23 @@ def wait_until(cond: Callable[[], Any], what: str, timeout_s: float = WAIT_S) ->
         time.sleep(0.002)
 
 
-def module_server(token: str) -> Callable[..., Iterator[TeachServer]]:
+def module_server(
+    token: str, liveness_deadline_s: float | None = None
+) -> Callable[..., Iterator[TeachServer]]:
     """A module-scoped ``ts`` fixture: one ``teachapp serve`` for the module (port 0,
-    loopback, simulated robot in its control process) with the access token ``token``.
+    loopback, simulated robot in its control process) with the access token ``token``;
+    ``liveness_deadline_s`` as :func:`start_teach_server`'s (None: the production deadline).
 
     Use as ``ts = module_server(TOKEN)`` at a test module's top level."""
 
     @pytest.fixture(scope="module")
     def ts(tmp_path_factory: pytest.TempPathFactory) -> Iterator[TeachServer]:
+        extra = {} if liveness_deadline_s is None else {"liveness_deadline_s": liveness_deadline_s}
         server = start_teach_server(
             port=0,
             recordings_dir=tmp_path_factory.mktemp("recordings"),
             token=AccessToken(token),
+            **extra,
         )
         yield server
         server.close()
