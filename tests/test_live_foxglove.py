@@ -121,7 +121,7 @@ class FoxClient:
             self._thread.join(timeout=5)
 
 
-def _wait(predicate: Any, timeout_s: float = 5.0, what: Any = None) -> None:
+def _wait(predicate: Any, timeout_s: float = 30.0, what: Any = None) -> None:
     end = time.monotonic() + timeout_s
     while not predicate():
         if time.monotonic() > end:

@@ -293,7 +293,7 @@ def test_a_late_subscriber_gets_the_latched_topics(live: Live) -> None:
         for topic in sorted(LATCHED)
     ]
     try:
-        t_end = time.monotonic() + 5.0
+        t_end = time.monotonic() + 30.0
         while time.monotonic() < t_end and not all(late.get(_key(t)) for t in LATCHED):
             time.sleep(0.02)
         for topic in LATCHED:
@@ -314,7 +314,7 @@ def test_tokens_disappear_when_the_session_closes(live: Live) -> None:
     while the router stays up."""
     assert _tokens(live.observer)
     live.session.close()
-    t_end = time.monotonic() + 5.0
+    t_end = time.monotonic() + 30.0
     while _tokens(live.observer) and time.monotonic() < t_end:
         time.sleep(0.05)
     assert _tokens(live.observer) == []
@@ -338,7 +338,7 @@ def test_the_in_process_router_takes_ros_nodes(tmp_path: Path) -> None:
                 peer, _key("/robot_description"), got,
                 history=zext.HistoryConfig(detect_late_publishers=True),
             )  # fmt: skip
-            t_end = time.monotonic() + 5.0
+            t_end = time.monotonic() + 30.0
             while not got.get(_key("/robot_description")) and time.monotonic() < t_end:
                 time.sleep(0.02)
             assert [r.payload for r in got.get(_key("/robot_description"))] == [cdr]

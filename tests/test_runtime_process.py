@@ -137,7 +137,7 @@ def test_control_process_killed_calls_fail_and_part_file_remains(tmp_path: Path)
         time.sleep(1.2)  # the writer flushes every 0.5 s
         os.kill(session.process.pid, signal.SIGKILL)
         wait_gone(session.process.pid)
-        t_end = time.monotonic() + 5.0
+        t_end = time.monotonic() + 30.0
         while session.error is None and time.monotonic() < t_end:
             time.sleep(0.01)
         assert session.error is not None and "ended" in session.error

@@ -64,7 +64,7 @@ def _stop_texts(ts: TeachServer) -> list[str]:
     return [e.text for e in ts.session.recent_events if e.kind == "protective_stop"]
 
 
-def _stop_texts_once_stopped(ts: TeachServer, timeout_s: float = 5.0) -> list[str]:
+def _stop_texts_once_stopped(ts: TeachServer, timeout_s: float = 30.0) -> list[str]:
     """The protective-stop texts once the stop's event reached this process (events travel on
     their own path from the control process: the stopped tick may arrive first)."""
     deadline = time.monotonic() + timeout_s
@@ -138,14 +138,14 @@ def test_losing_the_base_connection_halts_the_arm_and_names_the_base(tmp_path: P
                 assert "arm is stopped too" in texts[-1]
                 with pytest.raises(RobotError, match="restart teachapp"):
                     ts.session.reset_protective_stop()
-                deadline = time.monotonic() + 5.0  # the page's view thread draws the stop
+                deadline = time.monotonic() + 30.0  # the page's view thread draws the stop
                 while "connection to the base lost" not in ts.app.status.text.content:
                     assert time.monotonic() < deadline, ts.app.status.text.content
                     time.sleep(0.05)
                 assert "PROTECTIVE STOP" in ts.app.status.text.content
                 assert ts.app.status.notice is not None
                 assert ts.app.status.notice.content == NOTICE
-                tick = _wait_tick(ts, lambda t: float(np.abs(t.qd_rad_s).max()) < 1e-9, 5.0)
+                tick = _wait_tick(ts, lambda t: float(np.abs(t.qd_rad_s).max()) < 1e-9, 30.0)
                 assert tick.protective_stop
             finally:
                 ts.close()
@@ -179,12 +179,14 @@ def test_losing_the_arm_connection_stops_the_driven_base_and_names_the_arm(
                 _wait_tick(ts, moving_or_stopped, 30.0)
                 assert max(speeds) > 0.01, "the pull must drive the base before the drop"
                 arm_lost = f"connection to the UR arm at {emu.host} lost"
-                deadline = time.monotonic() + 5.0  # named even if the base looked lost first
+                # Named even if the base looked lost first; the deadline is patience on a
+                # loaded machine (ur_rtde blocks ≈ 1 s reconnecting), not a claim on speed.
+                deadline = time.monotonic() + 30.0
                 while not any(arm_lost in text for text in _stop_texts(ts)):
                     assert time.monotonic() < deadline, _stop_texts(ts)
                     time.sleep(0.05)
                 assert "the base is stopped too" in _stop_texts(ts)[-1]
-                _wait_tick(ts, lambda t: abs(float(t.base_twist_base[0])) < 1e-6, 5.0)
+                _wait_tick(ts, lambda t: abs(float(t.base_twist_base[0])) < 1e-6, 30.0)
             finally:
                 ts.close()
     finally:

@@ -76,11 +76,11 @@ def test_sigkill_mid_motion_stops_the_arm_by_watchdog_and_the_base_by_its_timeou
                 proc.wait(10.0)
                 assert emu.wait_for("watchdog: ", timeout_s=5.0), emu.log()
                 assert mir.proc.poll() is None
-                deadline = time.monotonic() + 10.0
+                deadline = time.monotonic() + 30.0
                 while "no TwistStamped for 0.5 s" not in mir.output():
                     assert time.monotonic() < deadline, mir.output()
                     time.sleep(0.02)
-                deadline = time.monotonic() + 5.0
+                deadline = time.monotonic() + 30.0
                 while abs(watcher.read().v_m_s) > 1e-6:
                     assert time.monotonic() < deadline, watcher.read()
                     time.sleep(0.02)

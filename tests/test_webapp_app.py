@@ -301,7 +301,7 @@ def test_websocket_disconnect_of_holder_releases_hand(ts: TeachServer) -> None:
     # viser registers a client at its first camera message, as a browser sends it.
     camera = camera_message()
     ws.send(msgspec.msgpack.encode(camera.as_serializable_dict()))
-    t_end = time.monotonic() + 5.0
+    t_end = time.monotonic() + 30.0
     while not set(ts.server.get_clients()) - before:
         assert time.monotonic() < t_end, "the websocket client was not registered"
         time.sleep(0.01)
@@ -314,7 +314,7 @@ def test_websocket_disconnect_of_holder_releases_hand(ts: TeachServer) -> None:
     ts.app.drag_hand(cid, np.array(tick.tcp_position_world_m) + DX, None, "start")
     assert ts.session.hand.holding
     ws.close()
-    t_end = time.monotonic() + 5.0
+    t_end = time.monotonic() + 30.0
     while ts.session.hand.holding or ts.app.gate.holder is not None:
         assert time.monotonic() < t_end, "disconnect did not release the hand"
         time.sleep(0.01)

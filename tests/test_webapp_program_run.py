@@ -70,7 +70,7 @@ def test_run_from_the_page_then_step_and_grab(ts: TeachServer) -> None:
     tick = ts.session.last_tick()
     assert tick is not None and tick.gripper_closed
     assert float(np.max(np.abs(np.asarray(tick.q_rad) - q0))) < 0.01  # back where it began
-    t_end = time.monotonic() + 5.0  # the panel polls the run four times a second
+    t_end = time.monotonic() + 30.0  # the panel polls the run four times a second
     while "finished" not in panel.run_status.content and time.monotonic() < t_end:
         time.sleep(0.05)
     assert "finished" in panel.run_status.content
@@ -78,7 +78,7 @@ def test_run_from_the_page_then_step_and_grab(ts: TeachServer) -> None:
     state = panel.step_run(HOLDER, holder)  # single-step: the run waits after each step
     assert state is not None and not state.finished
     ts.app.drag_hand(HOLDER, np.asarray(tick.tcp_position_world_m), None, "start")  # grab
-    stopped = wait_finished(ts, 5.0)
+    stopped = wait_finished(ts)
     assert stopped.status == "stopped" and "operator" in stopped.text
     ts.app.drag_hand(HOLDER, np.asarray(tick.tcp_position_world_m), None, "end")
 

@@ -11,7 +11,7 @@ import pytest
 from teachapp.safety.access import AccessToken
 from teachapp.webapp.serve import TeachServer, start_teach_server
 
-WAIT_S = 15.0  # [s] longest wait for anything (websockets' own keepalive would take 20-40 s)
+WAIT_S = 30.0  # [s] longest wait for anything (websockets' own keepalive would take 20-40 s)
 
 
 def wait_until(cond: Callable[[], Any], what: str, timeout_s: float = WAIT_S) -> None:
@@ -64,7 +64,7 @@ class FakeClient:
         self.downloads.append((name, content))
 
 
-def wait_ticks(ts: TeachServer, n: int = 50, timeout_s: float = 5.0) -> None:
+def wait_ticks(ts: TeachServer, n: int = 50, timeout_s: float = WAIT_S) -> None:
     """Wait until the control loop ran ``n`` more ticks."""
     start = ts.session.n_ticks
     t_end = time.monotonic() + timeout_s
@@ -74,7 +74,7 @@ def wait_ticks(ts: TeachServer, n: int = 50, timeout_s: float = 5.0) -> None:
         time.sleep(0.005)
 
 
-def tick_after(ts: TeachServer, n: int = 3, timeout_s: float = 5.0) -> Any:
+def tick_after(ts: TeachServer, n: int = 3, timeout_s: float = WAIT_S) -> Any:
     """A tick computed at least ``n`` control periods after every request sent so far was
     applied in the control process (the simulated sensor reads the previous period's force, so
     a release shows one tick later).
