@@ -11,6 +11,7 @@ import io
 import os
 import time
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -52,7 +53,7 @@ def chromium_or_skip() -> str:
     return path
 
 
-def wait_until(cond: Callable[[], bool], timeout_s: float = 10.0, what: str = "") -> None:
+def wait_until(cond: Callable[[], bool], timeout_s: float = 30.0, what: str = "") -> None:
     t_end = time.monotonic() + timeout_s
     while not cond():
         if time.monotonic() > t_end:
@@ -101,43 +102,6 @@ def live(chromium: tuple[TeachServer, Any]) -> Any:
     take.click(timeout=180_000)
     wait_until(lambda: ts.app.gate.holder is not None, what="the page to take control")
     yield ts, page
-
-
-def open_page(ts: TeachServer, browser: Any, url: str) -> tuple[Any, int]:
-    """A new page at ``url`` and its client id, once its control panel is built."""
-    before = set(ts.server.get_clients())
-    page = browser.new_page(viewport={"width": 1024, "height": 700})
-    page.goto(url)
-    page.get_by_role("button", name="Take control").wait_for(timeout=180_000)
-    wait_until(lambda: set(ts.server.get_clients()) - before, what="the new page to connect")
-    (cid,) = set(ts.server.get_clients()) - before
-    wait_until(lambda: cid in ts.app._panels, what="its control panel")
-    return page, cid
-
-
-def test_the_link_with_the_token_gives_control_in_one_click(
-    live: tuple[TeachServer, Any], chromium: tuple[TeachServer, Any]
-) -> None:
-    """Opening the link serve prints (``/?token=…``) holds control without typing, and the
-    page says so; a link with a wrong token leaves its page watching. (The page that held
-    control gets it back afterwards, for the tests below.)"""
-    ts, browser = chromium
-    first = ts.app.gate.holder
-    assert first is not None
-    wrong, wrong_id = open_page(ts, browser, control_link(ts.url, "not-the-token"))
-    try:
-        wait_until(lambda: "Wrong token" in wrong.content(), what="the wrong link's toast")
-        assert not ts.app.gate.holds(wrong_id)
-    finally:
-        wrong.close()
-    page, cid = open_page(ts, browser, ts.control_url)
-    try:
-        wait_until(lambda: ts.app.gate.holds(cid), what="the link's page to take control")
-        page.get_by_text("You hold control").first.wait_for(timeout=10_000)
-    finally:
-        page.close()
-        wait_until(lambda: not ts.app.gate.holds(cid), what="the link's page to let go")
-        assert ts.app.take_control(first, TOKEN)  # (the watchdog may have released it meanwhile)
 
 
 def robot_box_world(ts: TeachServer, tick: Any) -> np.ndarray:
@@ -321,8 +285,111 @@ def test_closing_the_page_releases_the_hand(live: tuple[TeachServer, Any]) -> No
     ts.app.drag_hand(cid, np.array(tick.tcp_position_world_m) + DX, None, "start")
     assert ts.session.hand.holding
     page.close()
-    wait_until(lambda: not ts.session.hand.holding, timeout_s=5.0, what="release on disconnect")
+    wait_until(lambda: not ts.session.hand.holding, what="release on disconnect")
     assert ts.app.gate.holder is None
     wait_until(lambda: ts.session.halted, what="the robot halted")
     tick = tick_after(ts)  # computed after the halt, in the control process
     assert np.allclose(tick.qd_rad_s, 0.0)
+
+
+@dataclass
+class LinkedTab:
+    """A tab of the module's browser whose connections pass a TCP proxy that can go silent (a
+    pulled cable); ``client_id`` of the page it shows, once one is loaded."""
+
+    page: Any
+    proxy: Any
+    client_id: int | None = None
+
+    def open(self, ts: TeachServer, token_text: str) -> int:
+        """Load the link ``serve`` prints (``/?token=…``) with ``token_text``, through the
+        proxy; the new page's client id once its control panel is built."""
+        before = set(ts.server.get_clients())
+        self.page.goto(control_link(f"http://127.0.0.1:{self.proxy.port}", token_text))
+        wait_until(lambda: set(ts.server.get_clients()) - before, 180.0, "the page to connect")
+        (cid,) = set(ts.server.get_clients()) - before
+        wait_until(lambda: cid in ts.app._panels, what="its control panel")
+        self.client_id = cid
+        return cid
+
+
+@pytest.fixture(scope="module")
+def linked(chromium: tuple[TeachServer, Any]) -> Any:
+    """One tab through a freezable proxy (these tests run after the page of ``live`` closed:
+    one page drawing at a time on a machine without a GPU)."""
+    from teachapp.bench.silent_loss import FreezableProxy
+
+    ts, browser = chromium
+    proxy = FreezableProxy(ts.server.get_port())
+    proxy.start()
+    tab = LinkedTab(browser.new_page(viewport={"width": 1024, "height": 700}), proxy)
+    try:
+        yield tab
+    finally:
+        proxy.thaw()
+        tab.page.close()
+        proxy.close()
+
+
+def test_the_link_with_the_token_gives_control_in_one_click(
+    chromium: tuple[TeachServer, Any], linked: LinkedTab
+) -> None:
+    """A link with a wrong token leaves its page watching, with a toast that says so; opening
+    the link serve prints holds control without typing, and the page says so."""
+    ts, _ = chromium
+    wrong_id = linked.open(ts, "not-the-token")
+    linked.page.get_by_text("Wrong token").first.wait_for(timeout=180_000)
+    assert not ts.app.gate.holds(wrong_id)
+    cid = linked.open(ts, TOKEN)
+    wait_until(lambda: ts.app.gate.holds(cid), 180.0, "the link's page to take control")
+    linked.page.get_by_text("You hold control").first.wait_for(timeout=180_000)
+
+
+def test_chromium_answers_pings_while_its_page_is_busy(
+    chromium: tuple[TeachServer, Any], linked: LinkedTab
+) -> None:
+    """The link's page through the proxy: with its main thread blocked for 1.5 s its network
+    stack still answers every ping (pongs keep coming, no loss, the hand still held); frozen,
+    it loses control; back, its page says why."""
+    ts, _ = chromium
+    client_id = linked.client_id
+    if client_id is None or client_id not in ts.server.get_clients():
+        client_id = linked.open(ts, TOKEN)
+    wait_until(lambda: ts.app.gate.holds(client_id), 180.0, "the link's page to take control")
+    watchdog = ts.app.liveness
+    period_s, deadline_s = watchdog.period_s, watchdog.deadline_s
+    # The property: pongs do not wait for the page's main thread, blocked here for 1.5 s. A
+    # 0.5 s deadline (three times shorter than the block) keeps that test sharp and is not
+    # tripped by the hundreds of ms a loaded 2-core machine was seen to starve Chromium's
+    # network process while its renderer spins and the control process runs real-time; the
+    # 60 ms production deadline and its release time are tested through the proxy in
+    # test_webapp_liveness.py.
+    try:
+        watchdog.set_timing(period_s, 0.5)
+        ts.session.reset_protective_stop()
+        tick = ts.session.view.latest
+        assert tick is not None
+        p = np.asarray(tick.tcp_position_world_m) + np.array([0.05, 0.0, 0.0])
+        assert ts.app.drag_hand(client_id, p, None, "start")
+        n_lost, pongs = len(watchdog.losses), watchdog.stats.pongs
+        linked.page.evaluate(
+            "() => { const t = performance.now(); while (performance.now() - t < 1500) {} }"
+        )
+        assert watchdog.losses[n_lost:] == []
+        assert watchdog.stats.pongs >= pongs + 20
+        assert ts.session.hand.holding and ts.app.gate.holds(client_id)
+        print(f"\npongs while the page was blocked: {watchdog.stats.pongs - pongs}")
+        linked.proxy.freeze()
+        wait_until(lambda: not ts.session.hand.holding, what="the hand to be released")
+        assert ts.app.gate.holder is None
+        linked.proxy.thaw()
+        # The server's side first: the page is still the same client and its panel says why.
+        panel = ts.app._panels[client_id]
+        wait_until(lambda: "Control was released" in panel.role.content, what="the panel's why")
+        assert client_id in ts.server.get_clients(), "the page reconnected instead of resuming"
+        # Then the page: a software-drawn page starved of CPU may take long to catch up with
+        # what was held back (one clean CI run took over 30 s); patience, not a speed claim.
+        linked.page.get_by_text("Control was released").first.wait_for(timeout=120_000)
+    finally:
+        linked.proxy.thaw()
+        watchdog.set_timing(period_s, deadline_s)

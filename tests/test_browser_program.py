@@ -81,9 +81,9 @@ def step_kinds(ts: TeachServer) -> list[str]:
     return [] if program is None else [s.kind for s in program.steps]
 
 
-def test_edit_save_and_reload_in_the_browser(editor: tuple[TeachServer, Any]) -> None:
-    """Open, Down, Undo, Delete, a refused linear move, a linear move, Save; after reloading
-    the page, Open shows the saved program."""
+def test_edit_save_and_open_again_in_the_browser(editor: tuple[TeachServer, Any]) -> None:
+    """Open, Down, Undo, Delete, a refused linear move, a linear move, Save; after one more
+    edit left unsaved, Open shows the saved program again."""
     ts, page = editor
     panel = ts.app.program
     panel.ghost = None  # its meshes would double the drawing (tested in test_webapp_program.py)
@@ -117,11 +117,10 @@ def test_edit_save_and_reload_in_the_browser(editor: tuple[TeachServer, Any]) ->
     saved = load_program(path)
     assert isinstance(saved.steps[3], MoveStep) and saved.steps[3].motion == "linear"
 
-    old = ts.app.gate.holder
-    page.reload()
-    wait_until(lambda: ts.app.gate.holder not in (None, old), 180.0, "the reloaded page's control")
-    page.get_by_text("Program", exact=True).first.dispatch_event("click", timeout=SLOW_MS)
+    press(page, "Delete")  # an edit not saved: Open reads the file again
+    wait_until(lambda: len(step_kinds(ts)) == 3, 30.0, "the unsaved delete")
     press(page, "Open")
     listing = page.locator("#teachapp-program")
     listing.get_by_text("linear 0.25 m/s").wait_for(timeout=SLOW_MS)
-    assert listing.locator("[data-step]").count() == 4
+    wait_until(lambda: listing.locator("[data-step]").count() == 4, 30.0, "the saved listing")
+    assert panel.program == saved

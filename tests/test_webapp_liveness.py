@@ -5,7 +5,8 @@ a known token). Each test connects a real websocket client speaking viser's prot
 TCP proxy that can freeze: stop forwarding in both directions without closing either socket,
 which is what a pulled cable or a dead Wi-Fi looks like to the server. The client takes control
 and drags the hand with viser's own messages (token text, button click, gizmo drag), as the
-browser does. The browser test at the end does the same with headless Chromium.
+browser does. Headless Chromium does the same in test_browser_app.py (its network stack
+answers pings while its page is busy).
 
 Latencies are counted in pings, never in wall-clock time; the measured delay is printed
 (``-s``) and benchmarked by :func:`teachapp.bench.silent_loss.measure_silent_loss`.
@@ -17,7 +18,6 @@ import logging
 import math
 import time
 from collections.abc import Iterator
-from typing import Any
 
 import numpy as np
 import pytest
@@ -26,14 +26,13 @@ from webapp_helpers import WAIT_S, module_server, wait_until
 
 from teachapp.bench.silent_loss import FreezableProxy, ViserPeer
 from teachapp.errors import InvalidInputError
-from teachapp.safety.access import AccessToken
 from teachapp.webapp import liveness
 from teachapp.webapp.liveness import (
     LivenessWatchdog,
     ViserConnections,
     find_viser_connections,
 )
-from teachapp.webapp.serve import TeachServer, start_teach_server
+from teachapp.webapp.serve import TeachServer
 
 TOKEN = "liveness-token-7"
 BUSY_PAGE_JS = "ms => { const t = performance.now(); while (performance.now() - t < ms) {} }"
@@ -224,64 +223,3 @@ def test_watchdog_timing_is_validated(ts: TeachServer) -> None:
                 period_s=period_s,
                 deadline_s=deadline_s,
             )
-
-
-@pytest.mark.browser
-def test_chromium_answers_pings_while_its_page_is_busy(tmp_path: Any) -> None:
-    """Headless Chromium through the proxy (control taken by the token link): with its page's
-    main thread blocked for 1.5 s (60 ping periods) its network stack still answers every ping
-    (pongs keep coming, no loss, the hand still held); frozen, it loses control; back, its page
-    says why."""
-    from test_browser_app import chromium_or_skip
-
-    from teachapp.webapp.headless import CHROMIUM_FLAGS
-    from teachapp.webapp.url_token import control_link
-
-    executable = chromium_or_skip()
-    from playwright.sync_api import sync_playwright
-
-    # The property: pongs do not wait for the page's main thread, blocked here for 1.5 s. A
-    # 250 ms deadline (six times shorter than the block) keeps that test sharp and is not
-    # tripped by the tens of ms a 2-core machine may starve Chromium's network process while
-    # its renderer spins and the control process runs real-time; the 60 ms production
-    # deadline and its release time are tested through the proxy above.
-    ts = start_teach_server(
-        port=0, recordings_dir=tmp_path, token=AccessToken(TOKEN), liveness_deadline_s=0.25
-    )
-    proxy = FreezableProxy(ts.server.get_port())
-    port = proxy.start()
-    pw = sync_playwright().start()
-    browser = pw.chromium.launch(executable_path=executable, args=list(CHROMIUM_FLAGS))
-    try:
-        page = browser.new_page(viewport={"width": 1024, "height": 700})
-        # Control by the one-click link (tested in test_browser_app.py): typing the token and
-        # clicking cost tens of seconds of playwright's waits for a page drawing 1-2 frames/s.
-        page.goto(control_link(f"http://127.0.0.1:{port}", TOKEN))
-        page.get_by_text("You hold control").first.wait_for(timeout=180_000)  # no GPU: slow
-        assert ts.app.gate.holder is not None, "the page could not take control"
-        client_id = ts.app.gate.holder
-        assert client_id is not None
-        tick = ts.session.view.latest
-        assert tick is not None
-        p = np.asarray(tick.tcp_position_world_m) + np.array([0.05, 0.0, 0.0])
-        assert ts.app.drag_hand(client_id, p, None, "start")
-        watchdog = ts.app.liveness
-        n_lost, pongs = len(watchdog.losses), watchdog.stats.pongs
-        page.evaluate(
-            "() => { const t = performance.now(); while (performance.now() - t < 1500) {} }"
-        )
-        assert len(watchdog.losses) == n_lost
-        assert watchdog.stats.pongs >= pongs + 20
-        assert ts.session.hand.holding and ts.app.gate.holds(client_id)
-        print(f"\npongs while the page was blocked: {watchdog.stats.pongs - pongs}")
-        proxy.freeze()
-        wait_until(lambda: not ts.session.hand.holding, "the hand to be released")
-        assert ts.app.gate.holder is None
-        proxy.thaw()
-        page.get_by_text("Control was released").wait_for(timeout=30_000)
-    finally:
-        proxy.thaw()
-        browser.close()
-        pw.stop()
-        proxy.close()
-        ts.close()
