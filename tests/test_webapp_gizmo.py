@@ -100,6 +100,20 @@ def wxyz_of(R: np.ndarray) -> tuple[float, float, float, float]:
     return (q.w, q.x, q.y, q.z)
 
 
+def wait_for_the_target(ts: TeachServer, position_world_m: np.ndarray, R_world: np.ndarray) -> None:
+    """Until the hand holds at the dragged pose: viser runs the drag's start and its update as
+    two callbacks, and on a loaded machine the update may come well after the start."""
+
+    def at_target() -> bool:
+        target = ts.session.hand.target(time.monotonic())
+        if target is None or target[1] is None:
+            return False
+        p, R = target
+        return bool(np.allclose(p, position_world_m, atol=1e-9) and np.allclose(R, R_world))
+
+    wait_until(at_target, "the hand to hold at the dragged pose")
+
+
 def operator_wrench_world(ts: TeachServer) -> tuple[np.ndarray, np.ndarray]:
     """(force [N], torque [N·m]) the operator applies, in Σ_W, a few ticks from now."""
     tick = tick_after(ts, 5)
@@ -120,7 +134,7 @@ def test_turning_the_gizmo_twists_the_tool_about_that_axis(
     p0, R0 = tcp_pose_world(ts)
     turned = wxyz_of(pin.exp3(TURN_RAD * a) @ R0)  # turned about a, in Σ_W
     browser.drag(p0, turned, "start")
-    wait_until(lambda: ts.session.hand.holding, "the hand to hold")
+    wait_for_the_target(ts, p0, pin.exp3(TURN_RAD * a) @ R0)
     force, torque = operator_wrench_world(ts)
     browser.drag(p0, turned, "end")
     along = float(torque @ a)
@@ -137,7 +151,7 @@ def test_moving_the_gizmo_pulls_the_tool_along(ts: TeachServer, browser: Browser
     p0, R0 = tcp_pose_world(ts)
     move = np.array([0.0, MOVE_M, 0.0])
     browser.drag(p0 + move, wxyz_of(R0), "start")
-    wait_until(lambda: ts.session.hand.holding, "the hand to hold")
+    wait_for_the_target(ts, p0 + move, R0)
     force, torque = operator_wrench_world(ts)
     browser.drag(p0 + move, wxyz_of(R0), "end")
     along = float(force @ move) / MOVE_M
