@@ -99,7 +99,9 @@ def live(chromium: tuple[TeachServer, Any]) -> Any:
     page.locator("xpath=//label[normalize-space()='Token']/following::input[1]").fill(
         TOKEN, timeout=180_000
     )
-    take.click(timeout=180_000)
+    # A DOM click event, what a click delivers to the button (playwright's click first waits
+    # for the button to be stable over frames: tens of seconds at 1-2 frames/s).
+    take.dispatch_event("click", timeout=180_000)
     wait_until(lambda: ts.app.gate.holder is not None, what="the page to take control")
     yield ts, page
 
