@@ -89,6 +89,21 @@ def test_invalid_values_and_non_moves_are_refused_with_the_reason() -> None:
         editing.update_step(p, 1, speed=1.0)
 
 
+def test_set_action_changes_an_actions_parameters_and_only_those() -> None:
+    """A wait's seconds, a gripper's action: the new step is the model's; a move, a parameter
+    of another kind of step, and a value the model refuses raise with the reason."""
+    p = pick_program()
+    assert editing.set_action(p, 3, seconds=0.25).steps[3].seconds == 0.25  # type: ignore
+    assert editing.set_action(p, 1, action="open").steps[1] == GripperStep(action="open")
+    with pytest.raises(InvalidInputError, match="is a move, not an action"):
+        editing.set_action(p, 0, seconds=1.0)
+    with pytest.raises(InvalidInputError, match="wait step has no parameter index"):
+        editing.set_action(p, 3, index=1)
+    with pytest.raises(InvalidInputError, match="action: Input should be 'open' or 'close'"):
+        editing.set_action(p, 1, action="squeeze")
+    assert p == pick_program()
+
+
 def test_reteach_moves_the_target_and_keeps_the_settings() -> None:
     """Re-teaching move 0 at Q_C: its joints and base are the new pose, its TCP pose is the
     model's forward kinematics of Q_C in Σ_M (checked with pinocchio through ArmKinematics and

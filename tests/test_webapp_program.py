@@ -16,7 +16,15 @@ from program_helpers import DESC, Q_C, pick_program
 from webapp_helpers import FakeClient
 
 from teachapp.control.params import ControllerParams
-from teachapp.program.model import MoveStep, load_program, save_program
+from teachapp.program.model import (
+    GripperStep,
+    MoveStep,
+    Program,
+    SetOutputStep,
+    WaitStep,
+    load_program,
+    save_program,
+)
 from teachapp.recording.records import TickRecord
 from teachapp.webapp.app import notify
 from teachapp.webapp.ghost import GhostRobot
@@ -239,3 +247,72 @@ def test_open_makes_a_program_from_a_recording_without_one(
         click(panel.file_buttons, "Save", holder)
         assert load_program(rec.with_name("demo.program.json")) == panel.program
     folder.remove()
+
+
+def test_action_parameters_edit_the_selected_action_with_undo_and_redo(
+    page: tuple[Any, ...],
+) -> None:
+    """The selected action's parameters: a wait's seconds, a gripper's action, an output's
+    target, number and value; each field shown for its kind only; every edit is an undo step
+    (Undo walks back to the opened program, Redo forward again)."""
+    panel, _, holder, _ = page
+    user_input(panel.step, "1 · move above", holder)
+    assert not any(h.visible for f in panel.action_fields.values() for h in f.values())
+    user_input(panel.step, "4 · wait", holder)
+    assert panel.wait_seconds.visible and not panel.gripper_action.visible
+    assert panel.wait_seconds.value == 1.0
+    user_input(panel.wait_seconds, 2.5, holder)
+    assert panel.program.steps[3] == WaitStep(seconds=2.5)  # type: ignore[union-attr]
+    assert "wait 2.5 s" in panel.steps_view.content
+    user_input(panel.step, "2 · gripper", holder)
+    assert panel.gripper_action.visible and panel.gripper_action.value == "close"
+    user_input(panel.gripper_action, "open", holder)
+    assert panel.program.steps[1] == GripperStep(action="open")  # type: ignore[union-attr]
+    user_input(panel.action, "tool output 0 on", holder)
+    click(panel.insert_button, True, holder)  # a set-output step 3, selected
+    assert panel.selected == 2 and panel.output_target.visible and panel.output_value.value
+    user_input(panel.output_target, "cabinet", holder)
+    user_input(panel.output_index, 5, holder)
+    user_input(panel.output_value, False, holder)
+    out = SetOutputStep(target="cabinet", index=5, value=False)
+    assert panel.program.steps[2] == out  # type: ignore[union-attr]
+    assert "set cabinet output 5 off" in panel.steps_view.content
+    after = panel.program
+    for _ in range(6):  # value, index, target, insert, gripper, wait
+        click(panel.history_buttons, "Undo", holder)
+    assert panel.program == pick_program()
+    click(panel.history_buttons, "Undo", holder)
+    assert holder.toasts[-1] == "Nothing to do"
+    for _ in range(6):
+        click(panel.history_buttons, "Redo", holder)
+    assert panel.program == after
+    assert Program.model_validate(after.model_dump()) == after  # a valid document
+
+
+@pytest.mark.parametrize(
+    ("select", "field", "value", "reason"),
+    [
+        ("4 · wait", "wait_seconds", -1.0, "greater than or equal to 0"),
+        ("4 · wait", "wait_seconds", float("nan"), "finite number"),
+        ("4 · wait", "wait_seconds", 7200.0, "less than or equal to 3600"),
+        ("6 · set_output", "output_index", 2, "a tool output index is 0 or 1"),
+        ("6 · set_output", "output_index", 1.5, "valid integer"),
+    ],
+)
+def test_a_bad_action_parameter_is_refused_and_changes_nothing(
+    page: tuple[Any, ...], select: str, field: str, value: Any, reason: str
+) -> None:
+    """A value the program model refuses: the editor's toast gives the model's reason, the
+    program, the undo history and the field stay as they were."""
+    panel, _, holder, _ = page
+    user_input(panel.step, "5 · move home", holder)
+    user_input(panel.action, "tool output 0 on", holder)
+    click(panel.insert_button, True, holder)  # step 6: tool output 0 on
+    before, history = panel.program, panel.history
+    user_input(panel.step, select, holder)
+    handle = getattr(panel, field)
+    shown = handle.value
+    user_input(handle, value, holder)
+    assert holder.toasts[-1] == "Edit refused" and reason in holder.toast_bodies[-1]
+    assert panel.program == before and panel.history is history
+    assert handle.value == shown

@@ -7,6 +7,7 @@ history is a list of programs::
     h = EditHistory.start(program)
     h = h.apply(delete_step(h.present, 2))        # what the page's *Delete* does
     h = h.apply(set_move(h.present, 0, motion="linear", speed=0.1))   # [m/s]
+    h = h.apply(set_action(h.present, 3, seconds=2.5))                # a wait [s]
     h = h.undo()                                  # back to the deleted step's program
     h = h.redo()
 
@@ -149,6 +150,36 @@ def set_move(
     return replace_step(program, index, _revalidated(move, changes))
 
 
+ACTION_FIELDS: dict[str, tuple[str, ...]] = {
+    "gripper": ("action",),
+    "wait": ("seconds",),
+    "set_output": ("target", "index", "value"),
+}
+"""The parameters :func:`set_action` changes, by action step kind."""
+
+
+def set_action(program: Program, step_index: int, /, **changes: Any) -> Program:
+    """Action step ``step_index`` with new parameters: a gripper step's ``action`` (``"open"`` |
+    ``"close"``), a wait's ``seconds`` [s], an output's ``target`` (``"tool"`` |
+    ``"cabinet"``), ``index`` and ``value``. The step is validated again by its model (a tool
+    output index above 1, a negative wait are refused with the model's reason); a move, or a
+    parameter the step does not have, is refused."""
+    step = program.steps[_check_index(program, step_index)]
+    if isinstance(step, MoveStep):
+        raise InvalidInputError(
+            f"step #{step_index + 1} is a move, not an action: its motion, speed, acceleration and "
+            "blend are set as a move's"
+        )
+    allowed = ACTION_FIELDS[step.kind]
+    wrong = sorted(set(changes) - set(allowed))
+    if wrong:
+        raise InvalidInputError(
+            f"a {step.kind} step has no parameter {', '.join(wrong)}; "
+            f"its parameters are {', '.join(allowed)}"
+        )
+    return replace_step(program, step_index, _revalidated(step, changes))
+
+
 def taught_pose(
     desc: RobotDescription, q_rad: Any, base_pose_world: Any
 ) -> tuple[TcpPose, BasePose]:
@@ -265,6 +296,7 @@ class EditHistory:
 
 
 __all__ = [
+    "ACTION_FIELDS",
     "DEFAULT_SPEEDS",
     "EditHistory",
     "delete_step",
@@ -273,6 +305,7 @@ __all__ = [
     "rename_step",
     "replace_step",
     "reteach_move",
+    "set_action",
     "set_move",
     "taught_pose",
     "update_step",

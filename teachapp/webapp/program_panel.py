@@ -8,6 +8,7 @@ functions on the immutable :class:`~teachapp.program.model.Program`) and
     1 ▶ move "approach" · joint 1.05 rad/s …      the steps, the selected one marked,
     2   gripper close                              each with its findings
     Step ▾ · Label · Motion ▾ · Speed · Acceleration · Blend      the selected step
+    Gripper action ▾ | Wait time | Output target ▾ · number · on   (an action's, its kind's)
     [Up] [Down] [Delete] · [Re-teach from current pose] · Action ▾ [Insert after]
     [Undo] [Redo]
     [Preview] [Run] [Step] [Stop] · Run speed [%]
@@ -252,6 +253,28 @@ class ProgramPanel:
         self.speed: Any = gui.add_number("Speed [rad/s]", 1.05, min=1e-3, step=0.01)
         self.acceleration: Any = gui.add_number("Acceleration [rad/s²]", 1.4, min=1e-3, step=0.01)
         self.blend: Any = gui.add_number("Blend [m]", 0.0, min=0.0, max=2.0, step=0.005)
+        # The selected action's parameters (each shown for its kind of step only).
+        self.gripper_action: Any = gui.add_dropdown(
+            "Gripper action", ("close", "open"), hint="The selected gripper step's action."
+        )
+        self.wait_seconds: Any = gui.add_number(
+            "Wait time [s]", 1.0, min=0.0, max=3600.0, step=0.1, hint="The selected wait."
+        )
+        self.output_target: Any = gui.add_dropdown(
+            "Output target", ("tool", "cabinet"), hint="Tool flange (0–1) or cabinet (0–7)."
+        )
+        self.output_index: Any = gui.add_number("Output number", 0, min=0, max=7, step=1)
+        self.output_value: Any = gui.add_checkbox("Output on", True, hint="The value set.")
+        self.action_fields: dict[str, dict[str, Any]] = {
+            "gripper": {"action": self.gripper_action},
+            "wait": {"seconds": self.wait_seconds},
+            "set_output": {
+                "target": self.output_target,
+                "index": self.output_index,
+                "value": self.output_value,
+            },
+        }
+        """Kind of action step → its parameter (:data:`editing.ACTION_FIELDS`) → its input."""
         self.order_buttons = gui.add_button_group("Order", ("Up", "Down", "Delete"))
         self.reteach_button = gui.add_button(
             "Re-teach from current pose", hint="The selected move goes to where the robot is now."
@@ -272,6 +295,9 @@ class ProgramPanel:
         self.speed.on_update(self._on_number("speed"))
         self.acceleration.on_update(self._on_number("acceleration"))
         self.blend.on_update(self._on_number("blend_m"))
+        for kind, fields in self.action_fields.items():
+            for name, handle in fields.items():
+                handle.on_update(self._on_action_field(kind, name))
         self.order_buttons.on_click(self._on_order)
         self.reteach_button.on_click(self._on_reteach)
         self.insert_button.on_click(self._on_insert)
@@ -464,6 +490,19 @@ class ProgramPanel:
             client_id,
             client,
             lambda p: _set_move_field(p, index, field, value),
+            coalesce=(field, index),
+        )
+
+    def set_action(
+        self, index: int, field: str, value: Any, client_id: int | None, client: Any = None
+    ) -> bool:
+        """Parameter ``field`` of action step ``index`` set to ``value`` (a gripper's
+        ``action``, a wait's ``seconds``, an output's ``target``, ``index``, ``value``),
+        validated by the step's model; a bad value is refused and changes nothing."""
+        return self._edit(
+            client_id,
+            client,
+            lambda p: editing.set_action(p, index, **{field: value}),
             coalesce=(field, index),
         )
 
@@ -700,6 +739,7 @@ class ProgramPanel:
             self.step.options = (NO_PROGRAM,)
             for handle in (self.label, self.motion, self.speed, self.acceleration, self.blend):
                 handle.disabled = True
+            self._show_action(None)
             if self.ghost is not None:
                 self.ghost.hide()
             return
@@ -713,6 +753,7 @@ class ProgramPanel:
         is_move = isinstance(step, MoveStep)
         for handle in (self.motion, self.speed, self.acceleration, self.blend):
             handle.disabled = not is_move
+        self._show_action(None if is_move else step)
         if isinstance(step, MoveStep):
             v_unit, a_unit = UNITS[step.motion]
             self.speed.label = f"Speed [{v_unit}]"
@@ -725,6 +766,17 @@ class ProgramPanel:
                 self.ghost.show(step.q_rad, step.base_tuple())  # type: ignore[arg-type]
         elif self.ghost is not None:
             self.ghost.hide()
+
+    def _show_action(self, step: Step | None) -> None:
+        """The action parameter inputs: those of ``step``'s kind shown with its values, the
+        others hidden (all hidden for a move or no step)."""
+        for kind, fields in self.action_fields.items():
+            mine = step is not None and step.kind == kind
+            for name, handle in fields.items():
+                if mine:
+                    handle.value = getattr(step, name)
+                if handle.visible != mine:
+                    handle.visible = mine
 
     # --- callbacks (viser events) ---------------------------------------------------------------
     def _ignored(self, event: Any) -> bool:
@@ -759,6 +811,15 @@ class ProgramPanel:
             if not self._ignored(event):
                 value = float(handles[field].value)
                 self.set_value(self.selected, field, value, event.client_id, event.client)
+
+        return callback
+
+    def _on_action_field(self, kind: str, field: str) -> Callable[[Any], None]:
+        handle = self.action_fields[kind][field]
+
+        def callback(event: Any) -> None:
+            if not self._ignored(event):
+                self.set_action(self.selected, field, handle.value, event.client_id, event.client)
 
         return callback
 
