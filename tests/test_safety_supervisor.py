@@ -200,6 +200,23 @@ def test_zero_bias_removes_the_reading_and_records_it() -> None:
     assert np.all(sup.check_input(below.state(), 0).wrench_sensor == 0.0)
 
 
+def test_a_declared_payload_is_removed_before_the_dead_band() -> None:
+    """A held part's weight passed as ``payload_sensor``: a reading of bias + weight (nobody
+    touching) is exactly zero, not the band's 2 N shrink of the weight left over as a push up;
+    bias + weight + x yields dead_band(x); zeroing then takes the reading without the weight."""
+    sup = _sup()
+    bias = np.array([1.0, -2.0, 0.5, 0.05, 0.0, -0.02])
+    sup.zero_bias(bias)
+    weight = np.array([0.0, 0.0, -19.6133, 0.4, -0.3, 0.0])  # 2 kg, its moment about Σ_S
+    held = Feed(wrench=bias + weight)
+    assert np.all(sup.check_input(held.state(), 0, weight).wrench_sensor == 0.0)
+    x = np.array([0.0, 6.0, 8.0, 0.0, 0.0, 0.0])  # |f| = 10 N
+    pushed = Feed(wrench=bias + weight + x)
+    cleaned = sup.check_input(pushed.state(), 0, weight).wrench_sensor
+    assert np.allclose(cleaned, np.concatenate((x[:3] * (10.0 - 2.0) / 10.0, np.zeros(3))))
+    assert np.allclose(sup.last_raw_wrench_sensor, bias + x)  # type: ignore[arg-type]
+
+
 @pytest.mark.parametrize(
     "reading",
     [np.array([math.nan, 0, 0, 0, 0, 0]), np.array([0, 0, 600.0, 0, 0, 0]), np.zeros(3)],

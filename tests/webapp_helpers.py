@@ -91,3 +91,12 @@ def tick_after(ts: TeachServer, n: int = 3, timeout_s: float = 5.0) -> Any:
         if time.monotonic() > t_end:
             raise AssertionError("the control loop is not ticking")
         time.sleep(0.002)
+
+
+def gui_input(handle: Any, value: Any, client: FakeClient) -> None:
+    """A browser's input into a viser GUI handle: the new value, then every callback with the
+    client (as viser delivers it; a button group's value is the button pressed)."""
+    handle._impl.value = value
+    event = type("E", (), {"client_id": client.client_id, "client": client, "target": handle})()
+    for cb in handle._impl.update_cb:
+        cb(event)

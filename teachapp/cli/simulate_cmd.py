@@ -69,6 +69,7 @@ def register(app: typer.Typer) -> None:
         """
         from teachapp.control.params import ControllerParams, load_params
         from teachapp.kinematics.mobile_manipulator import RobotDescription
+        from teachapp.recording.metadata import part_mass_metadata
         from teachapp.recording.paths import safe_recording_path
         from teachapp.recording.writer import DemoRecorder
         from teachapp.scenarios.definitions import SCENARIO_NAMES, SCENARIOS
@@ -100,7 +101,7 @@ def register(app: typer.Typer) -> None:
                 "scenario": scenario,
                 "guards": str(not no_guards),
                 "realtime": str(realtime),
-                **({"part_mass_kg": repr(part_mass_kg)} if part_mass_kg > 0 else {}),
+                **part_mass_metadata(part_mass_kg),
             },
         )
 

@@ -35,9 +35,10 @@ from teachapp.program.model import (
     TcpPose,
     WaitStep,
 )
+from teachapp.recording.metadata import META_USER, USER_PART_MASS
 from teachapp.recording.records import ActionKind, WaypointRecord
 
-META_PART_MASS = "part_mass_kg"
+META_PART_MASS = USER_PART_MASS
 """``teachapp.user`` key of the declared part mass [kg] (a decimal number)."""
 
 
@@ -123,7 +124,7 @@ def program_of_waypoints(
 
 def part_mass_of(metadata: Mapping[str, Mapping[str, str]]) -> float:
     """The declared part mass of a recording [kg] (0 if none or unreadable)."""
-    text = metadata.get("teachapp.user", {}).get(META_PART_MASS, "")
+    text = metadata.get(META_USER, {}).get(META_PART_MASS, "")
     try:
         mass = float(text)
     except ValueError:

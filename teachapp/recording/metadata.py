@@ -27,6 +27,16 @@ META_ROBOT = "teachapp.robot"
 META_PARAMS = "teachapp.params"
 META_USER = "teachapp.user"
 META_SUMMARY = "teachapp.summary"
+USER_PART_MASS = "part_mass_kg"
+"""``teachapp.user`` key: the part mass declared for the demonstration [kg], a decimal number
+(written by ``teachapp simulate pick-place`` and by the page; a program made from the recording
+takes it as its ``part_mass_kg``)."""
+
+
+def part_mass_metadata(mass_kg: float) -> dict[str, str]:
+    """The ``teachapp.user`` entry of a declared part mass [kg]; none for 0 (no part declared)."""
+    mass = float(mass_kg)
+    return {USER_PART_MASS: repr(mass)} if mass > 0.0 else {}
 
 
 def _params_json(params: BaseModel | None) -> str:

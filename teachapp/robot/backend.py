@@ -149,6 +149,11 @@ class RobotBackend(ABC):
         """Set tool or cabinet digital output ``index``; RobotError where teachapp cannot."""
         raise RobotError(f"{type(self).__name__} cannot set {target} digital outputs")
 
+    def part_position_world(self) -> NDArray[np.float64] | None:
+        """Where the part the gripper picks up is, in Σ_W [m], if this backend knows (the
+        simulator's :class:`~teachapp.robot.sim.SimPart`); None: no part it knows of."""
+        return None
+
     @property
     @abstractmethod
     def period_s(self) -> float:

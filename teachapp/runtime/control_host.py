@@ -93,7 +93,9 @@ class _Forwarder:
         if self.n_ticks % self._every:
             return
         host = self._host
-        status = TickStatus(self.n_ticks, host.loop.halted, self.dropped)
+        part = host.backend.part_position_world()
+        where = None if part is None else (float(part[0]), float(part[1]), float(part[2]))
+        status = TickStatus(self.n_ticks, host.loop.halted, self.dropped, where)
         self._put(("tick", tick, status))
 
     def log_event(self, event: EventRecord) -> None:
@@ -134,6 +136,7 @@ class _Host:
             from teachapp.safety.supervisor import SafetySupervisor
 
             self.supervisor = SafetySupervisor(spec.desc, spec.safety, 1.0 / spec.rate_hz)
+        self.backend = backend
         self.loop = ControlLoop(spec.desc, spec.params, backend, supervisor=self.supervisor)
         self.forwarder = _Forwarder(self, spec.forward_every)
         self.loop.add_sink(self.forwarder)
@@ -268,6 +271,15 @@ class _Host:
         return wp
 
     def _set_part_mass(self, cmd: SetPartMass) -> None:
+        """Declare the part mass; refused while a recording runs: the recording keeps the mass
+        declared when it started (``teachapp.user`` ``part_mass_kg``), for its whole length."""
+        from teachapp.errors import InvalidInputError
+
+        if self.recorder is not None and self.recorder.failure is None:
+            raise InvalidInputError(
+                "the part mass cannot change while recording (the recording keeps the mass "
+                "declared at its start): stop the recording first"
+            )
         self.on_control(lambda loop: loop.set_part_mass(cmd.mass_kg))
 
     def _remove_last_waypoint(self, cmd: RemoveLastWaypoint) -> int | None:
@@ -288,18 +300,21 @@ class _Host:
 
     def _start_recording(self, cmd: StartRecording) -> Path:
         from teachapp.errors import RecordingError
+        from teachapp.recording.metadata import part_mass_metadata
         from teachapp.recording.writer import DemoRecorder
 
         if self.recorder is not None:
             if self.recorder.failure is None:
                 raise RecordingError("already recording")
             self._drop_failed_recording()
+        part_mass_kg: float = self.on_control(lambda loop: loop.part_mass_kg)
         recorder = DemoRecorder.create(
             cmd.path,
             description=self.spec.desc,
             params=self.loop.params,
             task=cmd.task,
             note=cmd.note,
+            metadata=part_mass_metadata(part_mass_kg),  # the mass declared now (fixed while on)
             rate_hz=None,  # every tick
             blocking=False,  # the control thread never waits for the disk: drop and count
             on_failure=self._recording_failed,

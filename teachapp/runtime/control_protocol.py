@@ -94,6 +94,10 @@ class TickStatus:
     """The operator stop is on."""
     dropped: int
     """Records the feeder dropped so far (a server that did not keep up)."""
+    part_position_world_m: tuple[float, float, float] | None = None
+    """Where the part the gripper picks up is at this tick, in Σ_W [m] (the simulator's part:
+    at the TCP while held); None when the backend knows of no part. For the page's view only:
+    it is not in the tick, so no recording has it."""
 
 
 @dataclass(frozen=True, slots=True)

@@ -74,6 +74,7 @@ if TYPE_CHECKING:  # the safety package may not exist yet; only its API is used
 Array = NDArray[np.float64]
 
 ENABLE_EVENT_KIND = "enable_input"
+MAX_PART_MASS_KG = 50.0  # [kg] the largest part mass :meth:`ControlLoop.set_part_mass` accepts
 """Event kind of a change of the enabling input (held / released)."""
 
 _GUARDS = (
@@ -201,18 +202,20 @@ class ControlLoop:
         wrench = state.wrench_sensor
         fault = ""
         ok = True
+        kin = self.controller.kinematics.update(state.q_rad)
+        payload = None  # the held part's weight is not the operator's
+        if self._held_mass_kg > 0.0:
+            payload = payload_wrench_sensor(kin, self._held_mass_kg)
         sup = self.supervisor
-        if sup is not None:
-            verdict = sup.check_input(state, t_ns)
+        if sup is not None:  # removes the payload before its dead band
+            verdict = sup.check_input(state, t_ns, payload)
             for event in verdict.events:
                 self._emit_record(event)
             ok = bool(verdict.ok)
             fault = str(verdict.fault)
             wrench = verdict.wrench_sensor if ok else np.zeros(6)
-
-        kin = self.controller.kinematics.update(state.q_rad)
-        if self._held_mass_kg > 0.0:  # the held part's weight is not the operator's
-            wrench = wrench - payload_wrench_sensor(kin, self._held_mass_kg)
+        elif payload is not None:
+            wrench = wrench - payload
         command, diag = controller_step(kin, wrench, self.controller.gains)
         qd_cmd = command.qd_rad_s  # what the controller asked for (recorded as qd_cmd_rad_s)
         applied = self.send_guarded(command, state, ok)
@@ -401,8 +404,8 @@ class ControlLoop:
     def set_part_mass(self, mass_kg: float) -> None:
         """Declare the part's mass [kg] (applied at the next gripper close; now if closed)."""
         mass = float(mass_kg)
-        if not (math.isfinite(mass) and 0.0 <= mass <= 50.0):
-            raise ValueError(f"part mass must be in [0, 50] kg, not {mass_kg}")
+        if not (math.isfinite(mass) and 0.0 <= mass <= MAX_PART_MASS_KG):
+            raise ValueError(f"part mass must be in [0, {MAX_PART_MASS_KG:g}] kg, not {mass_kg}")
         self.part_mass_kg = mass
         if self._held_mass_kg > 0.0 or self._gripper_closed():
             self._held_mass_kg = mass

@@ -119,8 +119,17 @@ class SafetySupervisor:
         self._have_raw = False
 
     # --- input -------------------------------------------------------------------------------
-    def check_input(self, state: RobotState, t_ns: int) -> InputVerdict:
-        """Validate one measurement (see the module docstring); ``t_ns`` stamps the events."""
+    def check_input(
+        self, state: RobotState, t_ns: int, payload_sensor: Array | None = None
+    ) -> InputVerdict:
+        """Validate one measurement (see the module docstring); ``t_ns`` stamps the events.
+
+        ``payload_sensor``: the wrench of a declared part held at the TCP, in Σ_S [N, N·m]
+        (:func:`teachapp.kinematics.payload.payload_wrench_sensor`). It is removed before the
+        bias and the dead band, ``dead_band(raw − payload − bias)``: removed after the dead
+        band, the band's shrink of the part's weight would be left over as a push up. The range
+        checks see the raw reading; :attr:`last_raw_wrench_sensor` is the reading without it
+        (what the sensor would read with nobody touching the tool and no part)."""
         self._last_t_ns = t_ns
         events = self._pending
         self._pending = []
@@ -155,9 +164,12 @@ class SafetySupervisor:
                 )
             self._fault = kind
             return InputVerdict(False, np.zeros(6), kind, events)
-        self._last_raw[:] = state.wrench_sensor
+        if payload_sensor is None:
+            self._last_raw[:] = state.wrench_sensor
+        else:
+            np.subtract(state.wrench_sensor, payload_sensor, out=self._last_raw)
         self._have_raw = True
-        cleaned = self._bias.clean(state.wrench_sensor, np.empty(6))
+        cleaned = self._bias.clean(self._last_raw, np.empty(6))
         if self._fault:
             self._valid_ticks += 1
             if self._valid_ticks < self.settle_ticks:
@@ -266,7 +278,8 @@ class SafetySupervisor:
 
     @property
     def last_raw_wrench_sensor(self) -> Array | None:
-        """The last valid raw FT reading in Σ_S [N, N·m] (a copy), None before the first one.
+        """The last valid raw FT reading in Σ_S [N, N·m] (a copy), None before the first one;
+        without the declared part's weight when one was passed to :meth:`check_input`.
 
         What a "zero the sensor" button passes to :meth:`zero_bias` (with nobody touching)."""
         return self._last_raw.copy() if self._have_raw else None

@@ -19,6 +19,7 @@ the pong due within 60 ms) — then the holder must take control again.
 
 from __future__ import annotations
 
+import math
 import threading
 import time
 from dataclasses import dataclass, field
@@ -31,7 +32,7 @@ from teachapp.control.params import ControllerParams
 from teachapp.errors import TeachappError
 from teachapp.geometry.rotation import xyzw_to_wxyz
 from teachapp.recording.records import ActionKind, EventRecord, WaypointAction
-from teachapp.runtime.loop import ENABLE_EVENT_KIND
+from teachapp.runtime.loop import ENABLE_EVENT_KIND, MAX_PART_MASS_KG
 from teachapp.webapp.access import ControlGate, TokenLike
 from teachapp.webapp.camera import frame_box, set_initial_camera
 from teachapp.webapp.commands import KeyCommands
@@ -400,11 +401,13 @@ class TeachApp:
 
     def _build_action_gui(self, gui: Any) -> None:
         """Part mass, and the buttons that add a wait or a set-output waypoint."""
+        self.part_mass_kg = 0.0
+        """The part mass the control loop was given [kg] (0: none declared)."""
         self.part_mass = gui.add_number(
             "Part mass [kg]",
             0.0,
             min=0.0,
-            max=50.0,
+            max=MAX_PART_MASS_KG,
             step=0.1,
             hint="The payload while the gripper is closed (else: zero the FT sensor hands-off).",
         )
@@ -416,7 +419,9 @@ class TeachApp:
         self.add_output_button = gui.add_button("Add set output", icon=viser.Icon.PLUG)
 
         def on_mass(event: Any) -> None:
-            self.on_part_mass(event.client_id, event.client, float(self.part_mass.value))
+            if event.client_id is None:  # the page showing the declared mass again
+                return
+            self.on_part_mass(event.client_id, event.client, self.part_mass.value)
 
         def on_wait(event: Any) -> None:
             action = WaypointAction(ActionKind.WAIT, wait_s=float(self.wait_s.value))
@@ -447,7 +452,7 @@ class TeachApp:
             return
         self.scene.add_waypoint(wp)
         what = wp.action.describe()
-        if wp.action.kind is ActionKind.GRIPPER_CLOSE and float(self.part_mass.value) <= 0.0:
+        if wp.action.kind is ActionKind.GRIPPER_CLOSE and self.part_mass_kg <= 0.0:
             notify(
                 client,
                 f"Waypoint #{wp.index + 1}: {what}",
@@ -470,13 +475,43 @@ class TeachApp:
         self.scene.add_waypoint(wp)
         notify(client, f"Waypoint #{wp.index + 1}: {action.describe()}", "", "blue", 1.5)
 
-    def on_part_mass(self, client_id: int | None, client: Any, mass_kg: float) -> None:
-        if not self._may_act(client_id, client):
-            return
+    def on_part_mass(self, client_id: int | None, client: Any, mass_kg: Any) -> bool:
+        """*Part mass [kg]* (holder only): declare the part's mass to the control loop (the
+        payload while the gripper is closed; a recording started afterwards keeps it). A
+        value that is not a number in [0, :data:`MAX_PART_MASS_KG`] kg, a watcher's input or
+        a change while recording is refused with a toast; the input shows the declared mass
+        again. True if the mass was declared."""
         try:
-            self.session.set_part_mass(mass_kg)
+            mass = float(mass_kg)
+        except (TypeError, ValueError):
+            mass = math.nan
+        if not self._may_act(client_id, client):
+            self._show_part_mass()
+            return False
+        if not (math.isfinite(mass) and 0.0 <= mass <= MAX_PART_MASS_KG):
+            notify(
+                client,
+                "Part mass refused",
+                f"the part mass must be a number from 0 to {MAX_PART_MASS_KG:g} kg, "
+                f"not {mass_kg!r}",
+                "red",
+            )
+            self._show_part_mass()
+            return False
+        try:
+            self.session.set_part_mass(mass)
         except (TeachappError, ValueError) as exc:
             notify(client, "Part mass refused", str(exc), "red")
+            self._show_part_mass()
+            return False
+        self.part_mass_kg = mass
+        notify(client, "Part mass declared", f"{mass:g} kg while the gripper is closed.", "blue")
+        return True
+
+    def _show_part_mass(self) -> None:
+        """The input shows the mass the control loop has (after a refused input)."""
+        if self.part_mass.value != self.part_mass_kg:
+            self.part_mass.value = self.part_mass_kg
 
     def on_waypoint(self, client_id: int | None, client: Any) -> None:
         if not self._may_act(client_id, client):
@@ -658,6 +693,7 @@ class TeachApp:
             set_initial_camera(self.server, frame_box(*self.scene.extent_world(tick)))
         with self.server.atomic():
             self.scene.update(tick)
+            self.scene.set_part(self.session.part_position_world_m)
             if not self._dragging:
                 self.gizmo.position = np.asarray(tick.tcp_position_world_m, dtype=float)
                 self.gizmo.wxyz = xyzw_to_wxyz(np.asarray(tick.tcp_quat_world_xyzw))

@@ -11,6 +11,9 @@ Scene tree (viser conventions: +Z up, ``wxyz`` quaternions, metres)::
       /base/zones               circles r_i, r_o around O_M, at the TCP height, coloured by mode
     /forces/<kind>              force and torque arrows in Σ_W, to scale (see ``ARROWS``)
     /waypoints/wp_<k>           a frame and a label per marked waypoint
+    /part                       the simulated part (a box hanging below its grasp point;
+                                at the TCP while the gripper holds it), where it is
+    /part_stand                 a stand from the floor up to where the part lay first
 
 :meth:`RobotScene.update` draws one :class:`TickRecord`; the live page, the replay page and the
 ``.viser`` export all use it. Callers wrap it in ``server.atomic()``.
@@ -80,6 +83,12 @@ ZONE_LINE_M = 0.02  # [m] width of the zone circles (world units: thick from any
 ZONE_IDLE_RGB: RGB = (85, 85, 85)  # a circle whose mode is not on: dark grey on the light floor
 ARROW_ROOM_M = 0.2  # [m] room around the TCP the first view keeps for the arrows (20 N)
 TRAIL_POINTS = 400
+PART_SIZE_M = (
+    0.08  # [m] edge of the box drawn for the part (its grasp point: the top face's centre)
+)
+PART_RGB: RGB = (235, 120, 20)
+PART_STAND_RGB: RGB = (150, 150, 150)
+PART_STAND_SIZE_M = 0.2  # [m] edge of the stand's top
 TRAIL_MIN_STEP_M = 0.01  # [m]: a new trail point every centimetre of travel
 
 
@@ -240,6 +249,10 @@ class RobotScene:
             "/trail", np.zeros((1, 2, 3)), (90, 90, 90), thickness=0.01, visible=False
         )
         self.waypoint_nodes: dict[int, tuple[viser.FrameHandle, viser.LabelHandle]] = {}
+        self.part: viser.BoxHandle | None = None
+        """The part's box (made at the first :meth:`set_part` with a position)."""
+        self.part_stand: viser.BoxHandle | None = None
+        self._part_grasp_world_m: tuple[float, float, float] | None = None
         self._mode = ""
         self._base_pose = (math.nan, math.nan, math.nan)
         self._zones_z = math.nan
@@ -318,6 +331,41 @@ class RobotScene:
                 handle.visible = True
         if trail:
             self._extend_trail(x, y)
+
+    def set_part(self, grasp_world_m: tuple[float, float, float] | None) -> None:
+        """Draw the part whose grasp point is at ``grasp_world_m`` in Σ_W [m] (the simulator's
+        :class:`~teachapp.robot.sim.SimPart`: at the TCP while held, else where it was put
+        down); None hides it. The box of :data:`PART_SIZE_M` hangs below the grasp point, axis
+        aligned (the simulator keeps the part's position only). The first position shown gets
+        a stand from the floor up to the box: the table the part lies on at the start."""
+        if grasp_world_m is None:
+            if self.part is not None and self.part.visible:
+                self.part.visible = False
+            return
+        p = tuple(float(v) for v in grasp_world_m)
+        if p == self._part_grasp_world_m:
+            return
+        self._part_grasp_world_m = (p[0], p[1], p[2])
+        half = 0.5 * PART_SIZE_M
+        centre = np.array([p[0], p[1], p[2] - half])
+        if self.part is None:
+            scene = self.server.scene
+            self.part = scene.add_box(
+                "/part", PART_RGB, (PART_SIZE_M,) * 3, position=centre, cast_shadow=False
+            )
+            height = p[2] - PART_SIZE_M
+            if height > 0.0:
+                self.part_stand = scene.add_box(
+                    "/part_stand",
+                    PART_STAND_RGB,
+                    (PART_STAND_SIZE_M, PART_STAND_SIZE_M, height),
+                    position=(p[0], p[1], 0.5 * height),
+                    cast_shadow=False,
+                )
+            return
+        self.part.position = centre
+        if not self.part.visible:
+            self.part.visible = True
 
     def _extend_trail(self, x: float, y: float) -> None:
         p = np.array([x, y, 0.005])

@@ -209,6 +209,9 @@ class TeachSession:
         self.forwarded_rate_hz = self.rate_hz / spec.forward_every
         """Rate of the ticks that reach this process (the view, the live tap) [Hz]."""
         self.view = ViewSink(rate_hz=self.forwarded_rate_hz, decimation=1)
+        self.part_position_world_m: tuple[float, float, float] | None = None
+        """Where the simulated part is in Σ_W [m] as of the latest forwarded tick (at the TCP
+        while the gripper holds it); None without a part (a real robot)."""
         self._recent_events: deque[EventRecord] = deque(maxlen=200)
         self.last_event_text: dict[str, str] = {}
         """kind → text of the latest event of the robot's state kinds (protective_stop,
@@ -228,6 +231,7 @@ class TeachSession:
         """The live tap (:mod:`teachapp.live`), made by the first :meth:`add_live_transport`."""
 
     def _on_tick(self, tick: Any, status: TickStatus) -> None:
+        self.part_position_world_m = status.part_position_world_m
         self.view.log_tick(tick)
         if self.live is not None:
             self.live.log_tick(tick)
