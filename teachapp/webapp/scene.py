@@ -339,6 +339,7 @@ class RobotScene:
         aligned (the simulator keeps the part's position only). The first position shown gets
         a stand from the floor up to the box: the table the part lies on at the start."""
         if grasp_world_m is None:
+            self._part_grasp_world_m = None
             if self.part is not None and self.part.visible:
                 self.part.visible = False
             return
@@ -350,9 +351,7 @@ class RobotScene:
         centre = np.array([p[0], p[1], p[2] - half])
         if self.part is None:
             scene = self.server.scene
-            self.part = scene.add_box(
-                "/part", PART_RGB, (PART_SIZE_M,) * 3, position=centre, cast_shadow=False
-            )
+            self.part = scene.add_box("/part", PART_RGB, (PART_SIZE_M,) * 3, position=centre)
             height = p[2] - PART_SIZE_M
             if height > 0.0:
                 self.part_stand = scene.add_box(
@@ -360,7 +359,6 @@ class RobotScene:
                     PART_STAND_RGB,
                     (PART_STAND_SIZE_M, PART_STAND_SIZE_M, height),
                     position=(p[0], p[1], 0.5 * height),
-                    cast_shadow=False,
                 )
             return
         self.part.position = centre
