@@ -10,11 +10,12 @@ from program_helpers import DESC, Q_A, Q_C, move
 
 from teachapp.control.params import ControllerParams
 from teachapp.errors import RobotError
+from teachapp.kinematics.mobile_manipulator import ArmKinematics
 from teachapp.program.drive import program_drive_factory
 from teachapp.program.model import GripperStep, Program
 from teachapp.program.run import RunOptions
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
-from teachapp.robot.sim import SimulatedChimera
+from teachapp.robot.sim import SimPart, SimulatedChimera
 from teachapp.runtime.drive import DriveSlot
 from teachapp.runtime.loop import ControlLoop
 from teachapp.safety.config import SafetyConfig
@@ -46,8 +47,8 @@ class Probe:
         self.waypoints.append(waypoint)
 
 
-def a_loop() -> tuple[ControlLoop, SimulatedChimera, Probe]:
-    sim = SimulatedChimera(DESC, q0_rad=Q_C.copy())
+def a_loop(part: SimPart | None = None) -> tuple[ControlLoop, SimulatedChimera, Probe]:
+    sim = SimulatedChimera(DESC, q0_rad=Q_C.copy(), part=part)
     probe = Probe()
     supervisor = SafetySupervisor(DESC, SafetyConfig(), sim.period_s)
     loop = ControlLoop(DESC, PARAMS, sim, sinks=[probe], supervisor=supervisor)
@@ -58,7 +59,13 @@ def a_loop() -> tuple[ControlLoop, SimulatedChimera, Probe]:
 
 
 def test_the_loop_runs_the_program_then_the_controller_has_the_robot_again() -> None:
-    loop, sim, probe = a_loop()
+    """The run moves the robot; afterwards the controller has it, with the payload of the
+    gripper the run left closed: the 2 kg part it picked up at the first move's target, whose
+    weight is not read as a push (the part mass declared)."""
+    p_a = ArmKinematics(DESC).update(Q_A).p_ee_base_m  # the base stays at the origin
+    loop, sim, probe = a_loop(SimPart(mass_kg=2.0, position_world_m=tuple(p_a)))  # type: ignore[arg-type]
+    loop.set_part_mass(2.0)
+    assert loop.held_mass_kg == 0.0  # the gripper is open
     loop.start_drive(DriveSlot(loop, program_drive_factory(PROGRAM, FAST, PARAMS)))
     with pytest.raises(RobotError, match="running already"):
         loop.start_drive(DriveSlot(loop, program_drive_factory(PROGRAM, FAST, PARAMS)))
@@ -74,10 +81,10 @@ def test_the_loop_runs_the_program_then_the_controller_has_the_robot_again() -> 
     assert state is not None and state.finished and state.status == "finished"
     assert reached_a, "the robot never reached the first move's target"
     assert float(np.max(np.abs(np.asarray(sim.read_state().q_rad) - Q_C))) < 0.01
-    assert sim.read_state().gripper_closed
+    assert sim.read_state().gripper_closed and sim.holding_part and loop.held_mass_kg == 2.0
     assert len(probe.ticks) > n_before + 100  # the run's ticks reached the loop's sinks
     assert any(e.kind == "program" and "finished" in e.text for e in probe.events)
-    tick = loop.tick()  # the controller again: no hand, no motion
+    tick = loop.tick()  # the controller again: no hand, no motion (the part's weight removed)
     assert np.allclose(tick.qd_cmd_rad_s, 0.0, atol=1e-6)
 
 

@@ -278,6 +278,9 @@ class ControlLoop:
             return None
         self._last_drive_state = self._drive.state()
         self._drive = None
+        # The drive may have closed or opened the gripper: the payload follows the gripper the
+        # controller takes the robot over with.
+        self._held_mass_kg = self.part_mass_kg if self._gripper_closed() else 0.0
         if self.supervisor is not None:
             self.supervisor.stop_now()  # the limiter ramps up from rest again
         return self._last_drive_state
