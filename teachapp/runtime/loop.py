@@ -74,8 +74,8 @@ if TYPE_CHECKING:  # the safety package may not exist yet; only its API is used
 Array = NDArray[np.float64]
 
 ENABLE_EVENT_KIND = "enable_input"
-MAX_PART_MASS_KG = 50.0  # [kg] the largest part mass :meth:`ControlLoop.set_part_mass` accepts
 """Event kind of a change of the enabling input (held / released)."""
+MAX_PART_MASS_KG = 50.0  # [kg] the largest part mass :meth:`ControlLoop.set_part_mass` accepts
 
 _GUARDS = (
     ("elbow", "elbow_guard_active"),
