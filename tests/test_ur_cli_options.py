@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import pytest
 
-from teachapp.cli.serve_cmd import NO_ENABLE_INPUT_WARNING, _robot
+from teachapp.cli.robot_options import NO_ENABLE_INPUT_WARNING
+from teachapp.cli.robot_options import robot_factory as _robot
 from teachapp.emulators.ur.arm import EmulatedArm
 from teachapp.emulators.ur.config import EmulatorConfig, Event, HandWrench, Injection
 from teachapp.errors import InvalidInputError, RobotError

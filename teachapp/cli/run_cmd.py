@@ -1,4 +1,4 @@
-"""``teachapp run``: run a task program on the simulated robot and record the run.
+"""``teachapp run``: run a task program on the simulated robot, or a UR, and record the run.
 
 Example::
 
@@ -6,12 +6,23 @@ Example::
     teachapp export recordings/pick.mcap --format program --out pick.program.json
     teachapp run pick.program.json --speed 0.5 --out recordings/pick-run.mcap
     teachapp run pick.program.json --step          # Enter: next step, q + Enter: stop
+    teachapp run pick.program.json --robot ur --ur-host 192.168.1.10 --speed 0.25
+    teachapp run pick.program.json --robot ur --ur-host 192.168.1.10 --mir-host 192.168.12.20
 
 The program is validated first (an invalid one: one line, exit code 2, nothing moves). The
 simulator starts where the program's source recording started if that file is beside the
 program, else at the standard start pose on the first move's base pose; a part of the declared
 mass lies where the first gripper close happens, so the simulated gripper really picks it up.
 Ctrl+C stops the robot (the run is recorded up to there).
+
+``--robot ur`` (docs/programs.md, "Running on a UR"): the same executor on
+:class:`~teachapp.robot.ur.backend.URBackend` over ur_rtde, paced to the UR's 2 ms period
+(:class:`~teachapp.runtime.paced.PacedBackend`); the gripper is the program's tool output
+(``gripper.tool_output`` at ``gripper.close_value``), a set-output step the tool (0–1) or cabinet
+(standard, 0–7) digital output. Refused with one line before anything moves: a robot that does not
+answer or is not ready (:meth:`URBackend.connect`), a gripper driven by URScript lines, and on a
+fixed base (no ``--mir-host``) a move whose base pose differs from the first move's: the fixed
+arm's base stands at the first move's base pose.
 """
 
 from __future__ import annotations
@@ -23,12 +34,18 @@ from typing import TYPE_CHECKING, Any
 
 import typer
 
+from teachapp.cli.robot_options import (
+    ENABLE_INPUT,
+    MIR_HOST,
+    MIR_PORT,
+    UR_HOST,
+    check_robot_options,
+)
 from teachapp.errors import InvalidInputError
 
 if TYPE_CHECKING:
     from teachapp.program.model import Program
-
-ROBOTS = ("sim", "ur")
+    from teachapp.robot.ur.backend import URBackend
 
 
 def register(app: typer.Typer) -> None:
@@ -37,7 +54,12 @@ def register(app: typer.Typer) -> None:
     @app.command("run")
     def run(
         file: Path = typer.Argument(..., help="A program (.program.json) or a recording (.mcap)."),
-        robot: str = typer.Option("sim", "--robot", help="sim (default) or ur (not yet)."),
+        robot: str = typer.Option(
+            "sim",
+            "--robot",
+            help="sim (default) or ur (a UR e-series over RTDE at --ur-host; on a MiR with "
+            "--mir-host).",
+        ),
         speed: float = typer.Option(
             1.0,
             "--speed",
@@ -51,11 +73,17 @@ def register(app: typer.Typer) -> None:
             None, "--out", "-o", help="The run's recording (default: NAME-run.mcap, fresh)."
         ),
         force: bool = typer.Option(False, "--force", help="Overwrite --out if it exists."),
+        ur_host: str | None = UR_HOST,
+        mir_host: str | None = MIR_HOST,
+        mir_port: int = MIR_PORT,
+        enable_input: int | None = ENABLE_INPUT,
     ) -> None:
-        """Run a program on the simulated robot and record it with each step's arrival error.
+        """Run a program on the simulated robot (or a UR with --robot ur) and record it with
+        each step's arrival error.
 
         A slow, announced move to the first pose; the base driven between arm moves and the
-        arm re-based on the base pose reached; gripper and outputs executed.
+        arm re-based on the base pose reached; gripper and outputs executed (on a UR: its tool
+        and cabinet digital outputs).
 
         Example: teachapp run pick.program.json --speed 0.5 --out recordings/pick-run.mcap
         """
@@ -63,16 +91,11 @@ def register(app: typer.Typer) -> None:
         from teachapp.program.run import RunOptions, RunStatus, check_speed
         from teachapp.recording.paths import safe_recording_path
 
-        if robot not in ROBOTS:
-            raise InvalidInputError(f"--robot {robot!r}: one of {', '.join(ROBOTS)}")
+        check_robot_options(robot, ur_host, mir_host, mir_port, enable_input)
         check_speed(speed)
         program, start = _load(file)
         if robot == "ur":
-            raise InvalidInputError(
-                "run --robot ur is not available yet: executing a program on the UR backend "
-                "(tool outputs, the MiR) is not finished; export it with --format urscript "
-                "and run that on the controller"
-            )
+            _refuse_on_ur(program, fixed_base=mir_host is None)
         replace: Path | None = None
         if out is not None and out.exists():
             if not force:
@@ -80,19 +103,18 @@ def register(app: typer.Typer) -> None:
             replace, out = out, safe_recording_path(out.parent, out.name + ".new")
         if out is None:
             out = safe_recording_path(file.parent, f"{program.name}-run")
-        backend = _simulator(program, start)
-        backend.connect()
         echo = lambda s: typer.echo(s, err=True)  # noqa: E731
-
-        def on_wait(run: Any) -> None:
-            sys.stderr.write("Enter: next step, q + Enter: stop > ")
-            sys.stderr.flush()
-            line = sys.stdin.readline()
-            if line.strip().lower().startswith("q") or line == "":
-                run.stop()
-            else:
-                run.next_step()
-
+        ur: URBackend | None = None
+        if robot == "ur":
+            assert ur_host is not None
+            ur = _ur(program, ur_host, mir_host, mir_port, enable_input, echo)
+            backend: Any = _paced_real_time(ur, echo)
+            on_wait: Any = _StepKeys().on_wait
+            metadata = {"run_of": file.name, "robot": f"ur {ur_host}"}
+        else:
+            backend = _simulator(program, start)
+            backend.connect()
+            on_wait, metadata = _wait_for_enter, {"run_of": file.name}
         try:
             report = record_run(
                 program,
@@ -100,19 +122,180 @@ def register(app: typer.Typer) -> None:
                 out,
                 options=RunOptions(speed=speed, single_step=step),
                 note=f"teachapp run of {file.name}",
-                metadata={"run_of": file.name},
+                metadata=metadata,
                 progress=echo,
                 on_wait=on_wait if step else None,
+                real_time=ur is not None,
             )
         except KeyboardInterrupt:
             backend.stop()
             raise
+        finally:
+            if ur is not None:
+                echo(
+                    f"UR digital outputs at the end: {_outputs_text(ur.digital_output_bits)}; "
+                    f"longest gap between two commands {1e3 * backend.longest_gap_s:.0f} ms "
+                    f"(the watchdog stops the UR's script after {1e3 / ur.setup.watchdog_hz:.0f} "
+                    "ms)"
+                )
+                ur.disconnect()
         if replace is not None and report.recording is not None:
             os.replace(report.recording, replace)
             report.recording = replace
         typer.echo(report.summary())
         if report.run.status is not RunStatus.FINISHED:
             raise typer.Exit(1)
+
+
+def _wait_for_enter(run: Any) -> None:
+    """Single-step on the simulator: wait for Enter (its clock stands still meanwhile)."""
+    sys.stderr.write("Enter: next step, q + Enter: stop > ")
+    sys.stderr.flush()
+    line = sys.stdin.readline()
+    if line.strip().lower().startswith("q") or line == "":
+        run.stop()
+    else:
+        run.next_step()
+
+
+class _StepKeys:
+    """Single-step on a real robot: the lines typed, read on a thread of their own, so that
+    the run keeps commanding the robot (holding it; the UR's watchdog) while it waits."""
+
+    def __init__(self) -> None:
+        import queue
+        import threading
+
+        self._lines: queue.SimpleQueue[str] = queue.SimpleQueue()
+        self._prompted = False
+        threading.Thread(target=self._read, daemon=True).start()
+
+    def _read(self) -> None:
+        for line in sys.stdin:
+            self._lines.put(line)
+        self._lines.put("")  # end of input: stop
+
+    def on_wait(self, run: Any) -> None:
+        import queue
+
+        if not self._prompted:
+            sys.stderr.write("Enter: next step, q + Enter: stop > ")
+            sys.stderr.flush()
+            self._prompted = True
+        try:
+            line = self._lines.get_nowait()
+        except queue.Empty:
+            return
+        self._prompted = False
+        if line.strip().lower().startswith("q") or line == "":
+            run.stop()
+        else:
+            run.next_step()
+
+
+def _refuse_on_ur(program: Program, *, fixed_base: bool) -> None:
+    """InvalidInputError (one line) for what ``run --robot ur`` cannot execute (module doc)."""
+    import math
+
+    from teachapp.program.model import GripperStep
+    from teachapp.program.run import BASE_MOVE_EPS_M, BASE_MOVE_EPS_RAD
+    from teachapp.program.trajectory import wrap_angle
+
+    g = program.gripper
+    if (g.close_script or g.open_script) and any(isinstance(s, GripperStep) for s in program.steps):
+        raise InvalidInputError(
+            f"program {program.name!r}: its gripper is driven by URScript lines "
+            "(gripper.close_script / open_script), which run only inside a PolyScope program; "
+            "run --robot ur drives it by gripper.tool_output: clear the scripts, or export the "
+            "program with --format urscript"
+        )
+    moves = program.moves()
+    if not fixed_base or not moves:
+        return
+    i0, first = moves[0]
+    b0 = first.base_tuple()
+    for i, move in moves[1:]:
+        b = move.base_tuple()
+        d_m = math.hypot(b[0] - b0[0], b[1] - b0[1])
+        d_rad = abs(wrap_angle(b[2] - b0[2]))
+        if d_m > BASE_MOVE_EPS_M or d_rad > BASE_MOVE_EPS_RAD:
+            raise InvalidInputError(
+                f"program {program.name!r}: step {i} moves the base ({100 * d_m:.1f} cm, "
+                f"{d_rad:.3f} rad from step {i0}'s base pose) and the UR has no base here: "
+                "give --mir-host for the MiR, or run a program taught with a fixed base"
+            )
+
+
+def _ur(
+    program: Program,
+    ur_host: str,
+    mir_host: str | None,
+    mir_port: int,
+    enable_input: int | None,
+    echo: Any,
+) -> URBackend:
+    """The UR backend of the run, connected (RobotError, one line, when it cannot be)."""
+    from teachapp.robot.ur.backend import URBackend, ur_mir_backend
+    from teachapp.robot.ur.setup import URSetup
+
+    g = program.gripper
+    setup = URSetup(
+        host=ur_host,
+        payload_kg=program.payload_kg,
+        enable_input=enable_input,
+        digital_outputs=True,
+        gripper_tool_output=g.tool_output,
+        gripper_close_value=g.close_value,
+    )
+    if mir_host is None:
+        moves = program.moves()
+        pose = moves[0][1].base_tuple() if moves else (0.0, 0.0, 0.0)
+        backend = URBackend(program.robot, setup, fixed_base_pose_world=pose)
+        where = f"the UR at {ur_host} (fixed base)"
+    else:
+        backend = ur_mir_backend(setup, mir_host, mir_port, program.robot)
+        where = f"the UR at {ur_host} on the MiR at {mir_host}:{mir_port}"
+    echo(f"connecting to {where} …")
+    backend.connect()
+    echo(
+        f"connected: PolyScope {backend.version}; gripper: tool output {g.tool_output} "
+        f"({int(g.close_value)} closes it)"
+    )
+    if enable_input is None:
+        echo(
+            "⚠ no enabling input: the program moves the robot without an enabling device held "
+            "(wire one to a digital input and pass --enable-input N)"
+        )
+    else:
+        echo(f"enabling input: digital input {enable_input}: hold it for the robot to move")
+    if program.part_mass_kg > 0.0:
+        echo(
+            f"⚠ the UR's payload setting stays {program.payload_kg:g} kg while the part "
+            f"({program.part_mass_kg:g} kg) is held: this run does not change it"
+        )
+    return backend
+
+
+def _paced_real_time(backend: Any, echo: Any) -> Any:
+    """``backend`` paced to its period, on this thread at the control thread's priority."""
+    from teachapp.runtime.paced import PacedBackend
+    from teachapp.runtime.priority import CONTROL_PRIORITY, set_fifo_priority
+
+    if sys.getswitchinterval() > 0.0005:
+        sys.setswitchinterval(0.0005)  # another thread gives the interpreter back within 0.5 ms
+    echo(f"control: {set_fifo_priority(0, CONTROL_PRIORITY)}")
+    return PacedBackend(backend)
+
+
+def _outputs_text(bits: int) -> str:
+    """``tool 0=…, 1=…; cabinet 0..7 = ……`` of ``actual_digital_output_bits``."""
+    from teachapp.robot.ur.setup import DIGITAL_OUTPUTS
+
+    parts = []
+    for target, (first, count) in DIGITAL_OUTPUTS.items():
+        levels = "".join(str((bits >> (first + i)) & 1) for i in range(count))
+        parts.append(f"{target} 0..{count - 1} = {levels}")
+    return "; ".join(parts)
 
 
 def _load(file: Path) -> tuple[Program, tuple[Any, Any] | None]:

@@ -19,6 +19,14 @@ from typing import Any
 
 import typer
 
+from teachapp.cli.robot_options import (
+    ENABLE_INPUT,
+    MIR_HOST,
+    MIR_PORT,
+    UR_HOST,
+    robot_factory,
+)
+
 
 def register(app: typer.Typer) -> None:
     """Add ``serve`` to ``app``."""
@@ -50,7 +58,7 @@ def register(app: typer.Typer) -> None:
             help="Tare the force-torque sensor at start (hand released); prints the bias removed.",
         ),
         robot: str = typer.Option("sim", "--robot", help="sim (default) or ur (a real UR arm)."),
-        ur_host: str | None = typer.Option(None, "--ur-host", help="UR controller address."),
+        ur_host: str | None = UR_HOST,
         payload_kg: float = typer.Option(0.0, "--payload-kg", help="Payload on the UR [kg]."),
         ros2: bool = typer.Option(
             False, "--ros2", help="Publish the live topics on ROS 2 (rmw_zenoh; docs/ros2.md)."
@@ -72,19 +80,9 @@ def register(app: typer.Typer) -> None:
             help="Publish the live topics to the Foxglove app on this port (8765 if none given; "
             "loopback unless --allow-remote; docs/foxglove.md).",
         ),
-        mir_host: str | None = typer.Option(
-            None,
-            "--mir-host",
-            help="MiR base address (rosbridge): the UR on the base (zones and springs on); "
-            "without it the UR is a fixed-base arm.",
-        ),
-        mir_port: int = typer.Option(9090, "--mir-port", help="The MiR's rosbridge port."),
-        enable_input: int | None = typer.Option(
-            None,
-            "--enable-input",
-            help="UR digital input N (0-7 standard, 8-15 configurable, 16-17 tool) that must be "
-            "held for hand guiding to move the robot; without it the page warns.",
-        ),
+        mir_host: str | None = MIR_HOST,
+        mir_port: int = MIR_PORT,
+        enable_input: int | None = ENABLE_INPUT,
         record: str | None = typer.Option(
             None,
             "--record",
@@ -104,7 +102,7 @@ def register(app: typer.Typer) -> None:
         from teachapp.webapp.serve import serve as run
 
         quiet_handshake_failures()  # a port scan is no traceback in the operator's terminal
-        factory, robot_text, notice = _robot(
+        factory, robot_text, notice = robot_factory(
             robot, ur_host, payload_kg, mir_host, mir_port, enable_input
         )
         if record is not None and not record.strip():
@@ -156,57 +154,3 @@ def _ros2(on: bool, domain_id: int, connect: str | None, allow_remote: bool) -> 
         connect=() if connect is None else (connect,),
         listen=REMOTE_LISTEN if allow_remote else LOOPBACK_LISTEN,
     )
-
-
-NO_ENABLE_INPUT_WARNING = (
-    "⚠ no enabling input: hand guiding moves the robot whenever the force-torque sensor "
-    "measures a force (wire an enabling device to a digital input and pass --enable-input N)"
-)
-
-
-def _robot(
-    robot: str,
-    ur_host: str | None,
-    payload_kg: float,
-    mir_host: str | None,
-    mir_port: int,
-    enable_input: int | None = None,
-) -> tuple[Any, str | None, str]:
-    """(backend_factory, text, notice for the page) of ``--robot``; (None, None, "") for the
-    simulator."""
-    from teachapp.errors import InvalidInputError
-
-    if not 0 < mir_port <= 65535:
-        raise InvalidInputError(f"--mir-port {mir_port}: must be 1..65535")
-    if robot == "sim":
-        if mir_host is not None:
-            raise InvalidInputError("--mir-host needs --robot ur (the simulator has its base)")
-        if enable_input is not None:
-            raise InvalidInputError("--enable-input needs --robot ur (a digital input of the UR)")
-        return None, None, ""
-    if robot != "ur":
-        raise InvalidInputError(f"--robot {robot!r}: one of sim, ur")
-    if not ur_host:
-        raise InvalidInputError("--robot ur needs --ur-host HOST")
-    from functools import partial
-
-    from teachapp.robot.ur.backend import ur_backend
-    from teachapp.robot.ur.setup import ENABLE_INPUT_MAX, URSetup
-
-    if enable_input is not None and not 0 <= enable_input <= ENABLE_INPUT_MAX:
-        raise InvalidInputError(
-            f"--enable-input {enable_input}: a digital input 0..{ENABLE_INPUT_MAX} "
-            "(0-7 standard, 8-15 configurable, 16-17 tool)"
-        )
-    setup = URSetup(host=ur_host, payload_kg=payload_kg, enable_input=enable_input)
-    if enable_input is None:
-        notice = NO_ENABLE_INPUT_WARNING
-    else:
-        notice = f"enabling input: digital input {enable_input} (hold it to move the robot)"
-    if mir_host is None:
-        text = f"the UR at {ur_host} (fixed base: zones and springs off)"
-        return partial(ur_backend, setup), text, "fixed base · " + notice
-    from teachapp.robot.ur.backend import ur_mir_backend
-
-    text = f"the UR at {ur_host} on the MiR at {mir_host}:{mir_port}"
-    return partial(ur_mir_backend, setup, mir_host, mir_port), text, "UR on MiR · " + notice

@@ -134,9 +134,12 @@ def record_run(
     metadata: dict[str, str],
     progress: Callable[[str], None] | None = None,
     on_wait: Callable[[ProgramRun], None] | None = None,
+    real_time: bool = False,
 ) -> ExecutionReport:
     """Run ``program`` on ``backend`` (connected) and record the run to ``out`` (a new file).
-    An invalid program is refused before the file is created."""
+    An invalid program is refused before the file is created. ``real_time``: the backend is a
+    real robot paced by the wall clock: the recorder never makes a tick wait (a full queue
+    drops and counts ticks) instead of pacing the run to the writer."""
     from teachapp.recording.writer import DemoRecorder
 
     q_start = np.asarray(backend.read_state().q_rad, float)
@@ -149,7 +152,8 @@ def record_run(
         task=program.name,
         note=note,
         metadata={"program": program.name, "speed": repr(options.speed), **metadata},
-        blocking=True,  # a simulation runs faster than real time: never drop a tick
+        # A simulation runs faster than real time: never drop a tick; a robot never waits.
+        blocking=not real_time,
     )
     try:
         report = run_program(

@@ -18,6 +18,13 @@ The emulator's own rules (not claims about a real controller), documented in ``d
   the speed slider and the digital inputs (``inputN=on|off``, in ``actual_digital_input_bits``).
 - ``--clock program``: hand-wrench and injection times count from the first program start
   (a client connected and its control script runs), not from the emulator's start.
+- Digital outputs: an RTDE input package carrying ``standard_digital_output_mask`` /
+  ``standard_digital_output`` (likewise ``configurable_…``, ``tool_…``) switches the outputs
+  the mask selects to the given levels at once, whether or not that connection sent ``S``
+  (ur_rtde 1.6.5's IO interface never does), with or without a running program or a stop;
+  ``actual_digital_output_bits`` reports them (bits 0–7 standard, 8–15 configurable, 16–17
+  tool, as UR's RTDE guide numbers them). They keep their levels until changed (no reset at a
+  program stop) and the emulator prints every change (``digital output tool 0 = 1``).
 """
 
 from __future__ import annotations
@@ -56,6 +63,14 @@ RUNTIME_STOPPED = 1
 RUNTIME_PLAYING = 2
 BIT_NORMAL, BIT_REDUCED, BIT_PROTECTIVE, BIT_SAFEGUARD = 0, 1, 2, 4
 BIT_ROBOT_ESTOP, BIT_ESTOP, BIT_FAULT = 6, 7, 9
+DIGITAL_OUTPUT_FIELDS = (
+    # (mask field, value field, name, first bit of actual_digital_output_bits, outputs)
+    ("standard_digital_output_mask", "standard_digital_output", "standard", 0, 8),
+    ("configurable_digital_output_mask", "configurable_digital_output", "configurable", 8, 8),
+    ("tool_digital_output_mask", "tool_digital_output", "tool", 16, 2),
+)
+"""The RTDE input fields that set digital outputs, and where ``actual_digital_output_bits``
+reports them (UR's RTDE guide)."""
 
 
 class EmulatedArm:
@@ -88,6 +103,8 @@ class EmulatedArm:
         self.input_updated_wall_s: dict[str, float] = {}
         """Local monotonic time each input register was last written by a client [s]."""
         self.digital_inputs = 0
+        self.digital_outputs = 0
+        """``actual_digital_output_bits``: 0–7 standard, 8–15 configurable, 16–17 tool."""
         self.dropped = False
         """A ``connection-drop`` happened: the servers close every connection and refuse more."""
         self._pending = sorted(config.injections, key=lambda i: i.t_s)
@@ -140,6 +157,22 @@ class EmulatedArm:
             now = time.monotonic()
             for n in names:
                 self.input_updated_wall_s[n] = now
+
+    def write_digital_outputs(self, values: dict[str, object]) -> None:
+        """An RTDE input package arrived: switch the outputs its masks select (module doc)."""
+        with self.lock:
+            for mask_field, value_field, name, first, count in DIGITAL_OUTPUT_FIELDS:
+                if mask_field not in values or value_field not in values:
+                    continue
+                mask = int(values[mask_field]) & ((1 << count) - 1)  # type: ignore[call-overload]
+                level = int(values[value_field]) & mask  # type: ignore[call-overload]
+                before = self.digital_outputs
+                self.digital_outputs = (before & ~(mask << first)) | (level << first)
+                for i in range(count):
+                    bit = 1 << (first + i)
+                    if (before ^ self.digital_outputs) & bit:
+                        on = int(bool(self.digital_outputs & bit))
+                        self.log(f"digital output {name} {i} = {on}")
 
     def start_program(self, name: str) -> bool:
         """A program arrived on the script port; False when the robot cannot run it."""
@@ -363,7 +396,7 @@ class EmulatedArm:
                 "actual_robot_voltage": 48.0,
                 "actual_robot_current": 1.0,
                 "actual_joint_voltage": (48.0,) * 6,
-                "actual_digital_output_bits": 0,
+                "actual_digital_output_bits": self.digital_outputs,
                 "runtime_state": RUNTIME_PLAYING if self.program_running else RUNTIME_STOPPED,
                 "robot_status_bits": status,
                 "safety_status_bits": self.safety_bits,

@@ -7,8 +7,10 @@ One controller cycle (500 Hz e-series, 125 Hz CB3) on the clock thread::
 
 RTDE rules emulated: the protocol version must be 2; output names the emulator does not know are
 ``NOT_FOUND`` (ur_rtde then throws); an input name another connection holds is ``IN_USE``; input
-recipe ids are 1, 2, ... per connection in the order set up (ur_rtde assumes so); data flows after
-``S`` until ``P``; the output rate is the requested one, at most the controller's.
+recipe ids are 1, 2, ... per connection in the order set up (ur_rtde assumes so); output data
+flows after ``S`` until ``P``; input data packages are applied when they arrive, started or not
+(ur_rtde 1.6.5's IO interface sets up its 16 input recipes and sends without ``S``); the output
+rate is the requested one, at most the controller's.
 """
 
 from __future__ import annotations
@@ -145,6 +147,7 @@ class _Client:
             values = rtde.decode_values(recipe, rtde.INPUT_TYPES, payload)
             srv.regs.write_inputs(values)
             srv.arm.inputs_updated(recipe.names)
+            srv.arm.write_digital_outputs(values)
         # Other types (text messages) are ignored.
 
 

@@ -26,6 +26,16 @@ not ready) is latched: ``protective_stop`` turns True with the reason, commands 
 nothing resumes until :meth:`reset_protective_stop` (the operator's P): the dashboard unlock
 (allowed by UR 5 s after the stop), the script uploaded again, the watchdog armed again (a
 program stop removes it), a re-tare at standstill.
+
+Digital outputs (:attr:`URSetup.digital_outputs`, ``teachapp run --robot ur``): ur_rtde's
+``RTDEIOInterface`` is opened at connect, a connection of its own; :meth:`set_digital_output`
+sends one RTDE input package (``tool_digital_output_mask`` / ``tool_digital_output`` or
+``standard_digital_output_mask`` / ``standard_digital_output``: the mask selects the output)
+and returns at once, without waiting (the watchdog must be fed meanwhile). Every later
+:meth:`read_state` compares the robot's ``actual_digital_output_bits`` with what was set: an
+output the robot does not report at its level within :data:`OUTPUT_CONFIRM_S` latches a fault.
+:meth:`set_gripper` is the tool output :attr:`URSetup.gripper_tool_output`, and
+``RobotState.gripper_closed`` is read from that output's reported level.
 """
 
 from __future__ import annotations
@@ -38,7 +48,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from teachapp.errors import RobotError
+from teachapp.errors import InvalidInputError, RobotError
 from teachapp.kinematics.mobile_manipulator import ArmKinematics, RobotDescription, T_base_arm
 from teachapp.robot.backend import (
     RobotBackend,
@@ -49,6 +59,7 @@ from teachapp.robot.backend import (
 )
 from teachapp.robot.base_drive import MobileBase
 from teachapp.robot.ur.setup import (
+    DIGITAL_OUTPUTS,
     E_SERIES_RATE_HZ,
     URSetup,
     check_payload,
@@ -75,10 +86,14 @@ RECEIVE_VARIABLES = [
     "payload",
     "payload_cog",
     "actual_digital_input_bits",
+    "actual_digital_output_bits",
 ]
 UNLOCK_WAIT_S = 5.0
 """UR unlocks a protective stop only this long after it [s]."""
 SCRIPT_START_TIMEOUT_S = 3.0
+OUTPUT_CONFIRM_S = 0.5
+"""A digital output set must be reported at its level in ``actual_digital_output_bits`` within
+this time [s], or the backend latches a fault."""
 
 
 def open_dashboard(host: str) -> Any:
@@ -103,12 +118,30 @@ def open_receive(host: str, rate_hz: float = E_SERIES_RATE_HZ) -> Any:
         raise RobotError(f"UR RTDE at {host}:30004: {exc}") from None
 
 
+def open_io(host: str) -> Any:
+    """A ur_rtde RTDEIOInterface (its own RTDE connection: 16 input recipes on
+    ``input_int_register_18``–``23``, ``input_double_register_18``–``22`` and the output masks)."""
+    import rtde_io
+
+    try:
+        return rtde_io.RTDEIOInterface(host)
+    except RuntimeError as exc:
+        raise RobotError(f"UR RTDE (IO interface) at {host}:30004: {exc}") from None
+
+
 class URBackend(RobotBackend):
     """The UR arm (+ optional base) behind :class:`RobotBackend` (module docstring)."""
 
     def __init__(
-        self, desc: RobotDescription, setup: URSetup, base: MobileBase | None = None
+        self,
+        desc: RobotDescription,
+        setup: URSetup,
+        base: MobileBase | None = None,
+        *,
+        fixed_base_pose_world: tuple[float, float, float] = (0.0, 0.0, 0.0),
     ) -> None:
+        """``fixed_base_pose_world``: without a base, where the arm's base stands in Σ_W
+        (x [m], y [m], θ [rad]); ``read_state`` reports it as the base pose."""
         self.desc = desc
         self.setup = setup
         self.base = base
@@ -117,6 +150,12 @@ class URBackend(RobotBackend):
         self._db: Any = None
         self._rx: Any = None
         self._ctl: Any = None
+        self._io: Any = None
+        self._output_bits = 0
+        """``actual_digital_output_bits`` at the last read_state."""
+        self._expected_outputs: dict[int, tuple[bool, float, str]] = {}
+        """Bit of ``actual_digital_output_bits`` → (level set, monotonic deadline [s], name) of
+        every output set and not yet reported at its level."""
         self._watchdog_armed = False
         self._latched: RobotStatus | None = None
         self._lost: set[str] = set()
@@ -125,7 +164,7 @@ class URBackend(RobotBackend):
         self._speed_ref = 1.0
         self._last_ts = -1.0
         self._seq = 0
-        self._base_pose0 = np.zeros(3)
+        self._base_pose0 = np.array(fixed_base_pose_world, dtype=float)
         self._enable_held = False
         """The enabling input was held at the last read_state (``setup.enable_input``)."""
         self.version = ""
@@ -161,6 +200,8 @@ class URBackend(RobotBackend):
             self._speed_ref = float(self._rx.getSpeedScaling())
             self._tare()
             self._watchdog_armed = False  # armed by the first command (see send_command)
+            if setup.digital_outputs:
+                self._io = open_io(host)
             if self.base is not None:
                 self.base.connect()
         except RobotError:
@@ -183,6 +224,8 @@ class URBackend(RobotBackend):
             if self.setup.enable_input is not None:
                 bits = int(rx.getActualDigitalInputBits())
                 self._enable_held = bool((bits >> self.setup.enable_input) & 1)
+            if self._io is not None:
+                self._output_bits = int(rx.getActualDigitalOutputBits())
         except RuntimeError:
             self._enable_held = False
             connected, ts = False, self._last_ts
@@ -191,6 +234,7 @@ class URBackend(RobotBackend):
             self._lose_arm()
         else:
             self._latch(self._live_status(need_program=True))
+            self._check_outputs()
         if ts != self._last_ts:
             self._seq += 1
             self._last_ts = ts
@@ -210,6 +254,7 @@ class URBackend(RobotBackend):
             stop_reason=self._latched.text if self._latched else "",
             enable_held=None if self.setup.enable_input is None else self._enable_held,
             status=status,
+            gripper_closed=self._gripper_reads_closed(),
         )
 
     def send_command(self, command: RobotCommand) -> RobotCommand:
@@ -241,6 +286,56 @@ class URBackend(RobotBackend):
             return RobotCommand(qd_rad_s=qd)
         self.base.send_twist(v, w)
         return RobotCommand(qd_rad_s=qd, base_v_m_s=v, base_omega_rad_s=w)
+
+    def set_digital_output(self, target: str, index: int, value: bool) -> None:
+        """Set tool output 0–1 or cabinet (standard) output 0–7 through ur_rtde's IO interface
+        (module docstring); InvalidInputError for another target or index, RobotError when the
+        IO interface is not open or refuses."""
+        if target not in DIGITAL_OUTPUTS:
+            raise InvalidInputError(
+                f"digital output target {target!r}: one of {', '.join(DIGITAL_OUTPUTS)}"
+            )
+        first, count = DIGITAL_OUTPUTS[target]
+        if not (isinstance(index, int) and 0 <= index < count):
+            raise InvalidInputError(
+                f"{target} digital output {index!r}: the UR's {target} outputs are 0..{count - 1}"
+            )
+        if self._io is None:
+            raise RobotError(
+                "the UR backend cannot set digital outputs: it was connected without its IO "
+                "interface (URSetup.digital_outputs)"
+            )
+        try:
+            ok = bool(
+                self._io.setToolDigitalOut(index, bool(value))
+                if target == "tool"
+                else self._io.setStandardDigitalOut(index, bool(value))
+            )
+        except RuntimeError as exc:
+            raise RobotError(f"the UR did not take {target} output {index}: {exc}") from None
+        if not ok:
+            raise RobotError(f"the UR's IO interface could not send {target} output {index}")
+        name = f"{target} output {index} = {int(bool(value))}"
+        self._expected_outputs[first + index] = (
+            bool(value),
+            time.monotonic() + OUTPUT_CONFIRM_S,
+            name,
+        )
+
+    def set_gripper(self, closed: bool) -> None:
+        """Close (True) or open the gripper: its tool output (:attr:`URSetup.gripper_tool_output`)
+        at :attr:`URSetup.gripper_close_value` or the other level."""
+        k = self.setup.gripper_tool_output
+        if k is None:
+            raise RobotError("the UR backend has no gripper output (URSetup.gripper_tool_output)")
+        level = self.setup.gripper_close_value if closed else not self.setup.gripper_close_value
+        self.set_digital_output("tool", k, level)
+
+    @property
+    def digital_output_bits(self) -> int:
+        """The robot's ``actual_digital_output_bits`` at the last :meth:`read_state` (0 without
+        the IO interface)."""
+        return self._output_bits
 
     def stop(self) -> None:
         """Operator stop: speedStop and a zero base twist; later commands move again."""
@@ -303,15 +398,21 @@ class URBackend(RobotBackend):
             except RobotError:
                 pass
         up = self._link_up()
-        ctl, rx, db = self._ctl, self._rx, self._db
-        self._ctl = self._rx = self._db = None
+        ctl, rx, db, io = self._ctl, self._rx, self._db, self._io
+        self._ctl = self._rx = self._db = self._io = None
+        self._expected_outputs = {}
         # ur_rtde 1.6.5 sleeps a fixed 0.5 s at the end of each interface's disconnect (with
         # the interpreter lock released): the receive interface is closed on a thread of its
         # own, beside the control interface, so that quitting waits 0.5 s, not 1 s.
-        rx_closing = threading.Thread(target=_call_in_turn, args=(rx, ("disconnect",)))
-        rx_closing.start()
+        closing = [
+            threading.Thread(target=_call_in_turn, args=(iface, ("disconnect",)))
+            for iface in (rx, io)
+        ]
+        for thread in closing:
+            thread.start()
         _call_in_turn(ctl, ("speedStop", "stopScript", "disconnect") if up else ("disconnect",))
-        rx_closing.join()
+        for thread in closing:
+            thread.join()
         _call_in_turn(db, ("disconnect",))
 
     # --- internals ------------------------------------------------------------------------------
@@ -378,6 +479,30 @@ class URBackend(RobotBackend):
         self._latched = status
         self._latched_at_s = time.monotonic()
         self.stop()  # once: speedStop (if the script still runs) and a zero base twist
+
+    def _check_outputs(self) -> None:
+        """Latch a fault for an output set that the robot has not reported at its level in
+        time (module docstring); forget those it reports."""
+        now = time.monotonic()
+        for bit, (level, deadline, name) in list(self._expected_outputs.items()):
+            if bool((self._output_bits >> bit) & 1) == level:
+                del self._expected_outputs[bit]
+            elif now > deadline:
+                del self._expected_outputs[bit]
+                self._latch(
+                    RobotStatus(
+                        RobotCondition.FAULT,
+                        f"the UR did not report {name} within {OUTPUT_CONFIRM_S:g} s "
+                        f"(actual_digital_output_bits {self._output_bits:#x})",
+                    )
+                )
+
+    def _gripper_reads_closed(self) -> bool:
+        k = self.setup.gripper_tool_output
+        if k is None or self._io is None:
+            return False
+        level = bool((self._output_bits >> (DIGITAL_OUTPUTS["tool"][0] + k)) & 1)
+        return level == self.setup.gripper_close_value
 
     def _lose_arm(self, detail: str = "") -> None:
         self._lose(

@@ -12,6 +12,10 @@ E_SERIES_RATE_HZ = 500.0
 """RTDE rate of an e-series controller [Hz] (CB3: 125 Hz)."""
 ENABLE_INPUT_MAX = 17
 """The highest bit of ``actual_digital_input_bits`` (tool input 1)."""
+DIGITAL_OUTPUTS: dict[str, tuple[int, int]] = {"tool": (16, 2), "cabinet": (0, 8)}
+"""Output target (the program's names) → (its first bit of ``actual_digital_output_bits``, the
+number of outputs): tool 0–1 are bits 16–17, the cabinet's standard outputs 0–7 bits 0–7
+(UR's RTDE guide)."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,12 +43,23 @@ class URSetup:
     """The enabling input: hand guiding moves the robot only while this digital input is held
     (bit of ``actual_digital_input_bits``: 0–7 standard, 8–15 configurable, 16–17 tool);
     None: no enabling input (the page and docs/hardware.md warn)."""
+    digital_outputs: bool = False
+    """Open ur_rtde's IO interface at connect, so that :meth:`URBackend.set_digital_output`
+    and :meth:`URBackend.set_gripper` switch the UR's outputs (``teachapp run --robot ur``)."""
+    gripper_tool_output: int | None = None
+    """The tool digital output (0–1) that drives the gripper; None: no gripper teachapp drives."""
+    gripper_close_value: bool = True
+    """The level of :attr:`gripper_tool_output` that closes the gripper."""
 
     def __post_init__(self) -> None:
         if self.enable_input is not None and not 0 <= self.enable_input <= ENABLE_INPUT_MAX:
             raise RobotError(
                 f"--enable-input {self.enable_input}: a digital input 0..{ENABLE_INPUT_MAX} "
                 "(0–7 standard, 8–15 configurable, 16–17 tool)"
+            )
+        if self.gripper_tool_output is not None and self.gripper_tool_output not in (0, 1):
+            raise RobotError(
+                f"gripper tool output {self.gripper_tool_output}: a tool output is 0 or 1"
             )
         if not (math.isfinite(self.watchdog_hz) and self.watchdog_hz >= 20.0):
             raise RobotError(f"watchdog_hz must be ≥ 20 Hz, got {self.watchdog_hz}")
