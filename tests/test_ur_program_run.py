@@ -1,0 +1,194 @@
+"""``teachapp run --robot ur``: a program executed on the UR controller emulator (a test double
+with its own rules, docs/hardware.md) through the real ur_rtde 1.6.5 client: the moves, the
+gripper as its tool output and a set-output step, read back through the real ``rtde_receive``
+client and from the run's recording; a host that does not answer; what is refused before the
+robot moves. Verified against the emulator only, never a real UR."""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from teachapp.cli.run_cmd import _refuse_on_ur
+from teachapp.errors import InvalidInputError, RobotError
+from teachapp.kinematics.mobile_manipulator import RobotDescription
+from teachapp.program.editing import taught_pose
+from teachapp.program.model import (
+    GripperConfig,
+    GripperStep,
+    MoveStep,
+    Program,
+    SetOutputStep,
+    save_program,
+)
+from teachapp.recording.reader import load_recording
+from teachapp.recording.records import ActionKind
+from teachapp.robot.ur.backend import URBackend
+from teachapp.robot.ur.setup import URSetup
+from tests.ur_emulator_helpers import REPO, next_host, ur_emulator
+
+DESC = RobotDescription.named("ur10e")
+Q0 = np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0])  # [rad] the UR emulator's start pose
+Q_A = Q0 + np.array([0.15, 0.1, -0.1, 0.0, 0.0, 0.1])  # [rad]
+Q_B = Q0 + np.array([-0.1, 0.05, -0.15, 0.1, 0.0, -0.1])  # [rad]
+TOOL_BIT = 16  # the first tool output's bit of actual_digital_output_bits (UR's RTDE guide)
+BASE = (1.5, -0.5, 0.4)  # [m, m, rad] where the fixed arm was taught in Σ_W
+
+
+def _move(q: np.ndarray, label: str, base: tuple[float, float, float] = BASE) -> MoveStep:
+    tcp, base_pose = taught_pose(DESC, q, base)
+    return MoveStep(
+        label=label,
+        q_rad=tuple(float(v) for v in q),  # type: ignore[arg-type]
+        tcp_pose=tcp,
+        base_pose_world=base_pose,
+        speed=1.0,
+        acceleration=2.0,
+    )
+
+
+def _program() -> Program:
+    """A · open · close · cabinet 5 on · B · open · cabinet 5 off · tool 0 on · A; the
+    gripper is tool output 1, closed at level 0 (the other way round from the default)."""
+    return Program(
+        name="ur_pick",
+        robot=DESC,
+        gripper=GripperConfig(tool_output=1, close_value=False, settle_s=0.2),
+        steps=[
+            _move(Q_A, "above"),
+            GripperStep(action="open"),
+            GripperStep(action="close"),
+            SetOutputStep(target="cabinet", index=5, value=True),
+            _move(Q_B, "across"),
+            GripperStep(action="open"),
+            SetOutputStep(target="cabinet", index=5, value=False),
+            SetOutputStep(target="tool", index=0, value=True),
+            _move(Q_A, "back"),
+        ],
+    )
+
+
+def _teachapp(*args: str, timeout_s: float = 120.0) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "teachapp", *args],
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        timeout=timeout_s,
+    )
+
+
+def _runs(values: list[bool]) -> list[bool]:
+    """``values`` with repeats collapsed: [T, T, F, T] → [T, F, T]."""
+    return [v for i, v in enumerate(values) if i == 0 or v != values[i - 1]]
+
+
+def test_run_on_the_ur_emulator_switches_the_outputs_in_order_and_arrives(tmp_path: Path) -> None:
+    """The CLI run (enabling input 2 held): every move arrives within 0.01 rad / 2 mm, measured
+    by the robot; the emulator switched the outputs in the program's order; the real
+    rtde_receive client reads the levels the run left; the recording's gripper state is the
+    robot's reported tool output 1 (level 0 = closed, so closed before the first open)."""
+    program = _program()
+    path = save_program(program, tmp_path / "ur_pick.program.json")
+    out = tmp_path / "run.mcap"
+    with ur_emulator("--inject", "input2=on@0") as emu:
+        done = _teachapp(
+            "run", str(path), "--robot", "ur", "--ur-host", emu.host,
+            "--enable-input", "2", "--out", str(out),
+        )  # fmt: skip
+        assert done.returncode == 0, done.stderr + "\nemulator:\n" + emu.log()
+        import rtde_receive
+
+        rx = rtde_receive.RTDEReceiveInterface(emu.host, 500.0, ["actual_digital_output_bits"])
+        try:
+            bits = int(rx.getActualDigitalOutputBits())
+        finally:
+            rx.disconnect()
+        changes = [line.split("] ", 1)[1] for line in emu.lines if "] digital output" in line]
+    assert changes == [
+        "digital output tool 1 = 1",  # open
+        "digital output tool 1 = 0",  # close
+        "digital output standard 5 = 1",
+        "digital output tool 1 = 1",  # open
+        "digital output standard 5 = 0",
+        "digital output tool 0 = 1",
+    ]
+    assert bits == (1 << TOOL_BIT) | (1 << (TOOL_BIT + 1))
+    assert done.stdout.startswith("finished: 3 moves")
+    assert "tool 0..1 = 11; cabinet 0..7 = 00000000" in done.stderr
+
+    rec = load_recording(out)
+    actions = [
+        (w.action.kind, w.action.output_target, w.action.output_index, w.action.output_value)
+        for w in rec.waypoints
+        if w.action.kind is not ActionKind.NONE
+    ]
+    assert actions == [
+        (ActionKind.GRIPPER_OPEN, "", 0, False),
+        (ActionKind.GRIPPER_CLOSE, "", 0, False),
+        (ActionKind.SET_OUTPUT, "cabinet", 5, True),
+        (ActionKind.GRIPPER_OPEN, "", 0, False),
+        (ActionKind.SET_OUTPUT, "cabinet", 5, False),
+        (ActionKind.SET_OUTPUT, "tool", 0, True),
+    ]
+    arrivals = [w for w in rec.waypoints if w.action.kind is ActionKind.NONE]
+    moves = [m for _, m in program.moves()]
+    assert [w.label for w in arrivals] == [m.label for m in moves]
+    for w, m in zip(arrivals, moves, strict=True):
+        assert np.abs(w.q_rad - np.array(m.q_rad)).max() < 0.01, w.label
+        p_taught = np.array(m.tcp_pose.position_arm_m)
+        assert np.linalg.norm(w.tcp_position_arm_m - p_taught) < 0.002, w.label
+        np.testing.assert_allclose(w.base_pose_world, BASE)  # the fixed base's pose
+    assert _runs([bool(t.gripper_closed) for t in rec.ticks]) == [True, False, True, False]
+
+
+def test_a_host_that_does_not_answer_is_one_line_exit_2_and_no_file(tmp_path: Path) -> None:
+    """No UR at the address: exit 2, one line naming it, no recording created."""
+    path = save_program(_program(), tmp_path / "ur_pick.program.json")
+    host = next_host()  # nothing listens there
+    done = _teachapp("run", str(path), "--robot", "ur", "--ur-host", host)
+    assert done.returncode == 2, done.stderr
+    lines = [line for line in done.stderr.splitlines() if not line.startswith("connecting")]
+    assert len(lines) == 1 and host in lines[0] and "Traceback" not in done.stderr
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["ur_pick.program.json"]
+
+
+def test_what_a_ur_cannot_run_is_refused_before_anything_moves() -> None:
+    """On a fixed base a move at another base pose is refused (naming the step and
+    --mir-host), with the MiR it is not; a gripper driven by URScript lines is refused."""
+    moving = _program().model_copy(
+        update={"steps": [*_program().steps, _move(Q_B, "elsewhere", (1.8, -0.5, 0.4))]}
+    )
+    with pytest.raises(InvalidInputError, match=r"step 9 moves the base \(30.0 cm.*--mir-host"):
+        _refuse_on_ur(moving, fixed_base=True)
+    _refuse_on_ur(moving, fixed_base=False)
+    scripted = _program().model_copy(
+        update={"gripper": GripperConfig(close_script="rq_close()", open_script="rq_open()")}
+    )
+    with pytest.raises(InvalidInputError, match="close_script"):
+        _refuse_on_ur(scripted, fixed_base=True)
+
+
+@pytest.mark.parametrize(
+    ("target", "index", "message"),
+    [
+        ("tool", 2, "tool digital output 2: the UR's tool outputs are 0..1"),
+        ("cabinet", 8, "cabinet digital output 8: the UR's cabinet outputs are 0..7"),
+        ("cabinet", -1, "cabinet digital output -1"),
+        ("standard", 0, "digital output target 'standard': one of tool, cabinet"),
+    ],
+)
+def test_a_bad_output_is_one_clear_line(target: str, index: int, message: str) -> None:
+    """The UR backend refuses an output it does not have before it talks to the robot."""
+    backend = URBackend(DESC, URSetup(host="192.0.2.1", digital_outputs=True))
+    with pytest.raises(InvalidInputError, match=re.escape(message)):
+        backend.set_digital_output(target, index, True)
+    with pytest.raises(RobotError, match="without its IO interface"):
+        backend.set_digital_output("tool", 0, True)  # not connected
