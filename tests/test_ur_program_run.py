@@ -10,12 +10,15 @@ import os
 import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from teachapp.cli.run_cmd import _refuse_on_ur
+from teachapp.emulators.ur.arm import EmulatedArm
+from teachapp.emulators.ur.config import EmulatorConfig
 from teachapp.errors import InvalidInputError, RobotError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.program.editing import taught_pose
@@ -111,6 +114,8 @@ def test_run_on_the_ur_emulator_switches_the_outputs_in_order_and_arrives(tmp_pa
             bits = int(rx.getActualDigitalOutputBits())
         finally:
             rx.disconnect()
+        assert emu.wait_for("the control script received stop (255)")
+        assert emu.count("watchdog: ") == 0, emu.log()  # commanded until teachapp ended it
         changes = [line.split("] ", 1)[1] for line in emu.lines if "] digital output" in line]
     assert changes == [
         "digital output tool 1 = 1",  # open
@@ -192,3 +197,52 @@ def test_a_bad_output_is_one_clear_line(target: str, index: int, message: str) -
         backend.set_digital_output(target, index, True)
     with pytest.raises(RobotError, match="without its IO interface"):
         backend.set_digital_output("tool", 0, True)  # not connected
+
+
+def test_the_emulator_switches_only_the_outputs_the_mask_selects() -> None:
+    """An RTDE input package's mask selects the outputs its level sets (in-process, no
+    network): the others keep their levels, and the tool has two outputs (bits 16–17)."""
+    arm = EmulatedArm(EmulatorConfig(), log=lambda _: None)
+    arm.write_digital_outputs({"standard_digital_output_mask": 0b1010_0001,
+                               "standard_digital_output": 0b1111_1111})  # fmt: skip
+    arm.write_digital_outputs({"standard_digital_output_mask": 0b0010_0000,
+                               "standard_digital_output": 0})  # fmt: skip
+    arm.write_digital_outputs({"tool_digital_output_mask": 0xFF, "tool_digital_output": 0xFF})
+    arm.write_digital_outputs({"speed_slider_mask": 1, "speed_slider_fraction": 0.5})
+    assert arm.outputs()["actual_digital_output_bits"] == 0b1000_0001 | (0b11 << TOOL_BIT)
+
+
+def test_single_step_on_the_ur_holds_the_robot_while_it_waits(tmp_path: Path) -> None:
+    """--step: the run waits at each step for a line typed later (0.5 s, over ten watchdog
+    periods) while it keeps commanding the robot: the UR's watchdog never trips; q stops the
+    run (exit 1) with the outputs of the steps done."""
+    path = save_program(_program(), tmp_path / "ur_pick.program.json")
+    with ur_emulator() as emu:
+        proc = subprocess.Popen(
+            [sys.executable, "-m", "teachapp", "run", str(path), "--robot", "ur",
+             "--ur-host", emu.host, "--step", "--out", str(tmp_path / "step.mcap")],
+            stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+            text=True, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)},
+        )  # fmt: skip
+        assert proc.stdin is not None and proc.stderr is not None
+        prompts = 0
+        err = ""
+        for answer in ("\n", "q\n"):  # after step 0 (the move): next; after step 1: stop
+            while True:
+                chunk = proc.stderr.read(1)
+                assert chunk, err
+                err += chunk
+                if err.count("Enter: next step") > prompts:
+                    prompts += 1
+                    break
+            time.sleep(0.5)
+            proc.stdin.write(answer)
+            proc.stdin.flush()
+        _, rest = proc.communicate(timeout=60)
+        err += rest
+        assert proc.returncode == 1, err
+        assert "stopped by the operator" in err
+        assert emu.wait_for("the control script received stop (255)")
+        assert emu.count("watchdog: ") == 0, emu.log()
+        changes = [line.split("] ", 1)[1] for line in emu.lines if "] digital output" in line]
+    assert changes == ["digital output tool 1 = 1"]  # step 1 (open) ran, step 2 did not

@@ -108,7 +108,8 @@ def main(argv: list[str] | None = None) -> int:
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
     try:
         app = build_app(_modules_for(args))
-        app(args=args, prog_name="teachapp", standalone_mode=False)
+        # Without standalone mode click returns a command's typer.Exit code instead of raising.
+        code = app(args=args, prog_name="teachapp", standalone_mode=False)
     except typer.Exit as exc:
         return int(exc.exit_code or 0)
     except typer.Abort:
@@ -131,7 +132,7 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as exc:  # a path the user gave: too long, not allowed, full, unreadable
         fail(os_error_line(exc))
         return 2
-    return 0
+    return code if isinstance(code, int) else 0
 
 
 if __name__ == "__main__":

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import os
 import sys
+from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -41,7 +42,7 @@ from teachapp.cli.robot_options import (
     UR_HOST,
     check_robot_options,
 )
-from teachapp.errors import InvalidInputError
+from teachapp.errors import InvalidInputError, TeachappError
 
 if TYPE_CHECKING:
     from teachapp.program.model import Program
@@ -105,12 +106,14 @@ def register(app: typer.Typer) -> None:
             out = safe_recording_path(file.parent, f"{program.name}-run")
         echo = lambda s: typer.echo(s, err=True)  # noqa: E731
         ur: URBackend | None = None
+        on_end = None
         if robot == "ur":
             assert ur_host is not None
             ur = _ur(program, ur_host, mir_host, mir_port, enable_input, echo)
             backend: Any = _paced_real_time(ur, echo)
             on_wait: Any = _StepKeys().on_wait
             metadata = {"run_of": file.name, "robot": f"ur {ur_host}"}
+            on_end = partial(_end_on_ur, ur, backend, echo)
         else:
             backend = _simulator(program, start)
             backend.connect()
@@ -126,19 +129,14 @@ def register(app: typer.Typer) -> None:
                 progress=echo,
                 on_wait=on_wait if step else None,
                 real_time=ur is not None,
+                on_end=on_end,
             )
         except KeyboardInterrupt:
             backend.stop()
             raise
         finally:
             if ur is not None:
-                echo(
-                    f"UR digital outputs at the end: {_outputs_text(ur.digital_output_bits)}; "
-                    f"longest gap between two commands {1e3 * backend.longest_gap_s:.0f} ms "
-                    f"(the watchdog stops the UR's script after {1e3 / ur.setup.watchdog_hz:.0f} "
-                    "ms)"
-                )
-                ur.disconnect()
+                ur.disconnect()  # idempotent: on_end disconnected it already
         if replace is not None and report.recording is not None:
             os.replace(report.recording, replace)
             report.recording = replace
@@ -285,6 +283,21 @@ def _paced_real_time(backend: Any, echo: Any) -> Any:
         sys.setswitchinterval(0.0005)  # another thread gives the interpreter back within 0.5 ms
     echo(f"control: {set_fifo_priority(0, CONTROL_PRIORITY)}")
     return PacedBackend(backend)
+
+
+def _end_on_ur(ur: URBackend, paced: Any, echo: Any) -> None:
+    """The run is over: say what it left set and how regular the commands were, disconnect
+    (the control script ends, before its watchdog would stop it)."""
+    try:
+        ur.read_state()
+    except TeachappError:
+        pass
+    echo(
+        f"UR digital outputs at the end: {_outputs_text(ur.digital_output_bits)}; longest gap "
+        f"between two commands {1e3 * paced.longest_gap_s:.0f} ms (the watchdog stops the UR's "
+        f"script after {1e3 / ur.setup.watchdog_hz:.0f} ms)"
+    )
+    ur.disconnect()
 
 
 def _outputs_text(bits: int) -> str:

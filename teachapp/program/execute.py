@@ -135,11 +135,15 @@ def record_run(
     progress: Callable[[str], None] | None = None,
     on_wait: Callable[[ProgramRun], None] | None = None,
     real_time: bool = False,
+    on_end: Callable[[], None] | None = None,
 ) -> ExecutionReport:
     """Run ``program`` on ``backend`` (connected) and record the run to ``out`` (a new file).
     An invalid program is refused before the file is created. ``real_time``: the backend is a
     real robot paced by the wall clock: the recorder never makes a tick wait (a full queue
-    drops and counts ticks) instead of pacing the run to the writer."""
+    drops and counts ticks) instead of pacing the run to the writer. ``on_end()`` is called as
+    soon as the run is over (also on an exception), before the recording is closed: a real
+    robot's connection ends at once instead of waiting for the writer (a UR's watchdog would
+    stop its script meanwhile)."""
     from teachapp.recording.writer import DemoRecorder
 
     q_start = np.asarray(backend.read_state().q_rad, float)
@@ -166,7 +170,11 @@ def record_run(
             on_wait=on_wait,
         )
     finally:
-        path = recorder.close()
+        try:
+            if on_end is not None:
+                on_end()
+        finally:
+            path = recorder.close()
     return ExecutionReport(recording=path, run=report)
 
 
