@@ -22,6 +22,7 @@ from teachapp.emulators.ur.config import EmulatorConfig
 from teachapp.errors import InvalidInputError, RobotError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.program.editing import taught_pose
+from teachapp.program.execute import run_program
 from teachapp.program.model import (
     GripperConfig,
     GripperStep,
@@ -30,8 +31,11 @@ from teachapp.program.model import (
     SetOutputStep,
     save_program,
 )
+from teachapp.program.run import RunStatus
 from teachapp.recording.reader import load_recording
-from teachapp.recording.records import ActionKind
+from teachapp.recording.records import ActionKind, TickRecord
+from teachapp.robot.backend import RobotCommand, RobotState
+from teachapp.robot.sim import SimulatedChimera
 from teachapp.robot.ur.backend import URBackend
 from teachapp.robot.ur.setup import URSetup
 from tests.ur_emulator_helpers import REPO, next_host, ur_emulator
@@ -246,3 +250,52 @@ def test_single_step_on_the_ur_holds_the_robot_while_it_waits(tmp_path: Path) ->
         assert emu.count("watchdog: ") == 0, emu.log()
         changes = [line.split("] ", 1)[1] for line in emu.lines if "] digital output" in line]
     assert changes == ["digital output tool 1 = 1"]  # step 1 (open) ran, step 2 did not
+
+
+class _EnablingInputSim(SimulatedChimera):
+    """The simulator with an enabling input released during ``released_s`` (robot clock
+    [s]): read as ``enable_held`` and, as the UR backend does, commanded zero meanwhile."""
+
+    released_s = (1.0, 3.0)
+
+    def _held(self) -> bool:
+        return not self.released_s[0] <= self.t_s < self.released_s[1]
+
+    def read_state(self) -> RobotState:
+        state = super().read_state()
+        state.enable_held = self._held()
+        return state
+
+    def send_command(self, command: RobotCommand) -> RobotCommand:
+        return super().send_command(command if self._held() else RobotCommand.zero())
+
+
+class _Ticks:
+    def __init__(self) -> None:
+        self.ticks: list[TickRecord] = []
+
+    def log_tick(self, tick: TickRecord) -> None:
+        self.ticks.append(tick)
+
+    def log_event(self, event: object) -> None:
+        pass
+
+    def log_waypoint(self, waypoint: object) -> None:
+        pass
+
+
+def test_a_released_enabling_input_holds_the_run_where_it_was() -> None:
+    """Released for 2 s in the middle of a move: the robot stands still, and held again it
+    goes on at the move's own speed (0.25 rad/s, the first move's 25 %) instead of chasing a
+    reference that ran on meanwhile; the move still arrives."""
+    q_to = Q0 + np.array([0.8, 0.0, 0.0, 0.0, 0.0, 0.0])
+    program = Program(name="reach", robot=DESC, steps=[_move(q_to, "far")])
+    sim = _EnablingInputSim(DESC, q0_rad=Q0.copy(), base_pose0_world=np.array(BASE))
+    sim.connect()
+    sink = _Ticks()
+    report = run_program(sim, program, sink=sink)
+    assert report.status is RunStatus.FINISHED and report.arrivals[0].within()
+    t = np.array([k.t_ns * 1e-9 for k in sink.ticks])
+    qd = np.array([np.abs(k.qd_rad_s).max() for k in sink.ticks])
+    assert qd[(t > 1.01) & (t < 2.99)].max() == 0.0  # held still while released
+    assert 0.2 < qd[t > 3.0].max() <= 0.25 * 1.02  # the planned speed, no catch-up

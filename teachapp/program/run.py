@@ -33,7 +33,8 @@ a stop point: blends are executed by a UR running the exported URScript, not by 
 Tracking law per period dt (reference r(t) of the current phase). The phase's clock t runs at
 the rate the robot is let move: each period it advances by dt times the fraction of the last
 command that the backend applied (:func:`progress_fraction`; behind the safety supervisor the
-limiter scales a command down, e.g. to the TCP speed limit; at least MIN_PROGRESS), so the
+limiter scales a command down, e.g. to the TCP speed limit; at least MIN_PROGRESS; not at
+all while the robot's enabling input is released), so the
 reference does not run ahead of the robot and a move's arrival is measured where the robot has
 really got to the move's end:
 
@@ -416,7 +417,7 @@ class ProgramRun:
                 f"{state.stop_reason or 'raised by the robot'}"
             )
             return self.status
-        self._advance_clock(state.t_ns)
+        self._advance_clock(state.t_ns, state.enable_held is not False)
         try:
             while self._phase is not None:
                 t_s = self._phase_t_s
@@ -454,12 +455,17 @@ class ProgramRun:
             self.sink.log_tick(self._tracking.tick_record(state, command.qd_rad_s, applied))
         return self.status
 
-    def _advance_clock(self, t_ns: int) -> None:
+    def _advance_clock(self, t_ns: int, enabled: bool = True) -> None:
         """Advance the phase's clock by the time since the last tick times the fraction of the
         last command the robot was let do (:func:`progress_fraction`): a reference the limiter
         slows (the TCP speed limit, the enabling input released, the loop halted) waits for the
-        robot instead of running ahead of it, so a move ends where the robot really is."""
-        self._phase_t_s += max(0, t_ns - self._clock_t_ns) * 1e-9 * self._progress
+        robot instead of running ahead of it, so a move ends where the robot really is.
+        While the enabling input is released (``enabled`` False: ``RobotState.enable_held`` is
+        False) the clock stands still: the robot is held, and the reference waits where it was,
+        so holding the input again resumes the move from there instead of chasing a reference
+        that ran on."""
+        rate = self._progress if enabled else 0.0
+        self._phase_t_s += max(0, t_ns - self._clock_t_ns) * 1e-9 * rate
         self._clock_t_ns = t_ns
 
     # --- phases -------------------------------------------------------------------------------
@@ -764,7 +770,8 @@ def progress_fraction(command: RobotCommand, applied: RobotCommand) -> float:
     its scale). 1 for a command at rest; never below :data:`MIN_PROGRESS`, so that a robot
     ignoring a command it was let do (a base's dead band: it does not start below some speed,
     stops short of its goal) cannot stall the run; the base's own tolerance check judges where
-    it stopped. While the enabling input is released the reference thus creeps on at that rate."""
+    it stopped. (While the enabling input is released the run's clock stands still:
+    :meth:`ProgramRun._advance_clock`.)"""
     u = np.array([*command.qd_rad_s, command.base_v_m_s, command.base_omega_rad_s], float)
     u_applied = np.array([*applied.qd_rad_s, applied.base_v_m_s, applied.base_omega_rad_s], float)
     norm2 = float(u @ u)
