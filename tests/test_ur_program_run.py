@@ -38,6 +38,7 @@ from teachapp.robot.backend import RobotCommand, RobotState
 from teachapp.robot.sim import SimulatedChimera
 from teachapp.robot.ur.backend import URBackend
 from teachapp.robot.ur.setup import URSetup
+from tests.test_robot_mir import Emulator as MirEmulator
 from tests.ur_emulator_helpers import REPO, next_host, ur_emulator
 
 DESC = RobotDescription.named("ur10e")
@@ -299,3 +300,42 @@ def test_a_released_enabling_input_holds_the_run_where_it_was() -> None:
     qd = np.array([np.abs(k.qd_rad_s).max() for k in sink.ticks])
     assert qd[(t > 1.01) & (t < 2.99)].max() == 0.0  # held still while released
     assert 0.2 < qd[t > 3.0].max() <= 0.25 * 1.02  # the planned speed, no catch-up
+
+
+def test_run_on_the_ur_and_mir_emulators_drives_the_base_between_moves(tmp_path: Path) -> None:
+    """With --mir-host: the base is driven (over rosbridge, the MiR emulator's odometry) to the
+    second move's base pose 0.3 m ahead, the arm re-based there; each arrival's base pose in
+    the recording (the odometry) within the run's 5 cm of the taught one, the gripper's output
+    switched on the UR emulator in between."""
+    start = (0.0, 0.0, 0.0)
+    ahead = (0.3, 0.0, 0.0)  # [m, m, rad] in the MiR's odometry frame
+    program = Program(
+        name="ur_mir",
+        robot=DESC,
+        steps=[
+            _move(Q_A, "here", start),
+            GripperStep(action="close"),
+            _move(Q_B, "there", ahead),
+            GripperStep(action="open"),
+        ],
+    )
+    path = save_program(program, tmp_path / "ur_mir.program.json")
+    out = tmp_path / "mir-run.mcap"
+    mir = MirEmulator()
+    try:
+        with ur_emulator() as emu:
+            done = _teachapp(
+                "run", str(path), "--robot", "ur", "--ur-host", emu.host,
+                "--mir-host", "127.0.0.1", "--mir-port", str(mir.port), "--out", str(out),
+            )  # fmt: skip
+            assert done.returncode == 0, done.stderr + "\nemulator:\n" + emu.log()
+            changes = [line.split("] ", 1)[1] for line in emu.lines if "] digital output" in line]
+    finally:
+        mir.close()
+    assert changes == ["digital output tool 0 = 1", "digital output tool 0 = 0"]
+    rec = load_recording(out)
+    arrivals = [w for w in rec.waypoints if w.action.kind is ActionKind.NONE]
+    assert [w.label for w in arrivals] == ["here", "there"]
+    for w, taught in zip(arrivals, (start, ahead), strict=True):
+        assert np.hypot(*(w.base_pose_world[:2] - np.array(taught[:2]))) < 0.05, w.base_pose_world
+    assert "base within" in done.stderr

@@ -109,8 +109,9 @@ def register(app: typer.Typer) -> None:
         on_end = None
         if robot == "ur":
             assert ur_host is not None
+            helpers = _real_time_helpers()  # before connect: its threads inherit it
             ur = _ur(program, ur_host, mir_host, mir_port, enable_input, echo)
-            backend: Any = _paced_real_time(ur, echo)
+            backend: Any = _paced_real_time(ur, echo, helpers)
             on_wait: Any = _StepKeys().on_wait
             metadata = {"run_of": file.name, "robot": f"ur {ur_host}"}
             on_end = partial(_end_on_ur, ur, backend, echo)
@@ -274,14 +275,24 @@ def _ur(
     return backend
 
 
-def _paced_real_time(backend: Any, echo: Any) -> Any:
+def _real_time_helpers() -> str:
+    """This thread at the helper threads' real-time priority, so that the threads the
+    connection starts (ur_rtde's, the MiR's rosbridge client's) inherit it, as in the control
+    process of ``serve``: a normal thread preempted while it holds the interpreter lock would
+    stall the commanding thread past the UR's watchdog (priority inversion)."""
+    from teachapp.runtime.priority import HELPER_PRIORITY, set_fifo_priority
+
+    if sys.getswitchinterval() > 0.0005:
+        sys.setswitchinterval(0.0005)  # another thread gives the interpreter back within 0.5 ms
+    return set_fifo_priority(0, HELPER_PRIORITY)
+
+
+def _paced_real_time(backend: Any, echo: Any, helpers: str) -> Any:
     """``backend`` paced to its period, on this thread at the control thread's priority."""
     from teachapp.runtime.paced import PacedBackend
     from teachapp.runtime.priority import CONTROL_PRIORITY, set_fifo_priority
 
-    if sys.getswitchinterval() > 0.0005:
-        sys.setswitchinterval(0.0005)  # another thread gives the interpreter back within 0.5 ms
-    echo(f"control: {set_fifo_priority(0, CONTROL_PRIORITY)}")
+    echo(f"control: {set_fifo_priority(0, CONTROL_PRIORITY)}; connection threads: {helpers}")
     return PacedBackend(backend)
 
 

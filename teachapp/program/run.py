@@ -347,6 +347,11 @@ class ProgramRun:
     def ticks(self) -> int:
         return self._ticks
 
+    @property
+    def state_t_ns(self) -> int:
+        """The robot clock [ns] of the last state the run read (0 before :meth:`start`)."""
+        return self._state.t_ns if self._state is not None else 0
+
     def set_speed(self, fraction: float) -> None:
         """Speed override (0, 1]: applies from the next move on."""
         self._speed = check_speed(fraction)
@@ -842,7 +847,7 @@ def run_to_end(
         for event in run.take_events():
             if progress:
                 progress(event.text)
-        t_ns = run.backend.read_state().t_ns
+        t_ns = run.state_t_ns  # the tick's own reading: a real robot's read_state costs time
         if (t_ns - t0) * 1e-9 > max_s:
             run.stop()
     return RunReport(run.status, (t_ns - t0) * 1e-9, run.ticks, run.arrivals, run.events)
