@@ -289,9 +289,16 @@ def _real_time_helpers() -> str:
 
 def _paced_real_time(backend: Any, echo: Any, helpers: str) -> Any:
     """``backend`` paced to its period, on this thread at the control thread's priority."""
+    import gc
+
     from teachapp.runtime.paced import PacedBackend
     from teachapp.runtime.priority import CONTROL_PRIORITY, set_fifo_priority
 
+    # Everything built so far (the program, the models, the connection) lives as long as the run:
+    # out of the collector's sight, so that a full collection (the interpreter lock held) walks
+    # only what came after and cannot hold up a command (as in serve's control process).
+    gc.collect()
+    gc.freeze()
     echo(f"control: {set_fifo_priority(0, CONTROL_PRIORITY)}; connection threads: {helpers}")
     return PacedBackend(backend)
 
