@@ -112,7 +112,7 @@ def register(app: typer.Typer) -> None:
             helpers = _real_time_helpers()  # before connect: its threads inherit it
             ur = _ur(program, ur_host, mir_host, mir_port, enable_input, echo)
             backend: Any = _paced_real_time(ur, echo, helpers)
-            on_wait: Any = _StepKeys().on_wait
+            on_wait: Any = _StepKeys().on_wait if step else None  # reads stdin only with --step
             metadata = {"run_of": file.name, "robot": f"ur {ur_host}"}
             on_end = partial(_end_on_ur, ur, backend, echo)
         else:
