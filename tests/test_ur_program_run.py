@@ -34,7 +34,7 @@ from teachapp.program.model import (
 from teachapp.program.run import RunStatus
 from teachapp.recording.reader import load_recording
 from teachapp.recording.records import ActionKind, TickRecord
-from teachapp.robot.backend import RobotCommand, RobotState
+from teachapp.robot.backend import RobotCommand, RobotCondition, RobotState
 from teachapp.robot.sim import SimulatedChimera
 from teachapp.robot.ur.backend import URBackend
 from teachapp.robot.ur.setup import URSetup
@@ -339,3 +339,27 @@ def test_run_on_the_ur_and_mir_emulators_drives_the_base_between_moves(tmp_path:
     for w, taught in zip(arrivals, (start, ahead), strict=True):
         assert np.hypot(*(w.base_pose_world[:2] - np.array(taught[:2]))) < 0.05, w.base_pose_world
     assert "base within" in done.stderr
+
+
+def test_an_output_the_robot_does_not_report_latches_a_fault() -> None:
+    """The emulator ignores output packages (outputs-frozen): 0.5 s after the backend set tool
+    output 0 without the robot reporting it in actual_digital_output_bits, the backend halts
+    (a fault naming the output), and nothing was switched."""
+    with ur_emulator("--inject", "outputs-frozen@0") as emu:
+        backend = URBackend(DESC, URSetup(host=emu.host, digital_outputs=True))
+        backend.connect()
+        try:
+            backend.set_digital_output("tool", 0, True)
+            t_set = time.monotonic()
+            state = backend.read_state()
+            while not state.protective_stop and time.monotonic() - t_set < 5.0:
+                time.sleep(0.01)
+                state = backend.read_state()
+            waited_s = time.monotonic() - t_set
+        finally:
+            backend.disconnect()
+        assert emu.wait_for("digital outputs frozen: tool output package ignored")
+    assert state.protective_stop and state.status.condition is RobotCondition.FAULT
+    assert "did not report tool output 0 = 1 within 0.5 s" in state.stop_reason
+    assert 0.5 <= waited_s < 2.0
+    assert backend.digital_output_bits == 0

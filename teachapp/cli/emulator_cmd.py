@@ -34,7 +34,8 @@ def ur(
         [],
         "--inject",
         help="EVENT@T: protective-stop, safeguard-stop, emergency-stop, local-mode, "
-        "connection-drop, reduced-mode, fault, program-stop, speed-slider, freedrive, or "
+        "connection-drop, reduced-mode, fault, program-stop, speed-slider, freedrive, "
+        "outputs-frozen, or "
         "inputN=on|off (digital input N held or released; repeatable).",
     ),
     clock: str = typer.Option(

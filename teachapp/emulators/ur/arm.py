@@ -14,6 +14,7 @@ The emulator's own rules (not claims about a real controller), documented in ``d
   :data:`PROGRAM_STOP_DECEL_RAD_S2`. A program stop removes the watchdog.
 - ``actual_TCP_force``: the sum of the active ``--hand-wrench`` wrenches (Σ_M, at the TCP) minus
   the reading at the last ``zero_ftsensor()``. CB3: zero (it has no FT sensor).
+- ``outputs-frozen``: from then on output packages are ignored (the outputs keep their levels).
 - Injected events latch until the emulator restarts, except the protective stop (unlockable),
   the speed slider and the digital inputs (``inputN=on|off``, in ``actual_digital_input_bits``).
 - ``--clock program``: hand-wrench and injection times count from the first program start
@@ -105,6 +106,8 @@ class EmulatedArm:
         self.digital_inputs = 0
         self.digital_outputs = 0
         """``actual_digital_output_bits``: 0–7 standard, 8–15 configurable, 16–17 tool."""
+        self.outputs_frozen = False
+        """``outputs-frozen`` was injected: output packages are ignored."""
         self.dropped = False
         """A ``connection-drop`` happened: the servers close every connection and refuse more."""
         self._pending = sorted(config.injections, key=lambda i: i.t_s)
@@ -163,6 +166,9 @@ class EmulatedArm:
         with self.lock:
             for mask_field, value_field, name, first, count in DIGITAL_OUTPUT_FIELDS:
                 if mask_field not in values or value_field not in values:
+                    continue
+                if self.outputs_frozen:
+                    self.log(f"digital outputs frozen: {name} output package ignored")
                     continue
                 mask = int(values[mask_field]) & ((1 << count) - 1)  # type: ignore[call-overload]
                 level = int(values[value_field]) & mask  # type: ignore[call-overload]
@@ -330,6 +336,8 @@ class EmulatedArm:
             self.speed_scaling = self.config.speed_slider_after
         elif event is Event.CONNECTION_DROP:
             self.dropped = True
+        elif event is Event.OUTPUTS_FROZEN:
+            self.outputs_frozen = True
 
     def _hand_wrench(self) -> list[float]:
         w = [0.0] * 6

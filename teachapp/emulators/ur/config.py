@@ -24,6 +24,9 @@ class Event(StrEnum):
     PROGRAM_STOP = "program-stop"
     SPEED_SLIDER = "speed-slider"
     FREEDRIVE = "freedrive"
+    OUTPUTS_FROZEN = "outputs-frozen"
+    """The digital outputs stop following RTDE input packages (they keep their levels): stands
+    for a controller that does not apply what a client sends."""
     INPUT = "input"
     """A digital input changes: ``inputN=on@T`` / ``inputN=off@T`` (N = 0..7)."""
 
