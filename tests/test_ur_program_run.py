@@ -63,11 +63,13 @@ def _move(q: np.ndarray, label: str, base: tuple[float, float, float] = BASE) ->
 
 def _program() -> Program:
     """A · open · close · cabinet 5 on · B · open · cabinet 5 off · tool 0 on · A; the
-    gripper is tool output 1, closed at level 0 (the other way round from the default)."""
+    gripper is tool output 1, closed at level 0 (the other way round from the default), and
+    picks a 1.5 kg part."""
     return Program(
         name="ur_pick",
         robot=DESC,
         gripper=GripperConfig(tool_output=1, close_value=False, settle_s=0.2),
+        part_mass_kg=1.5,
         steps=[
             _move(Q_A, "above"),
             GripperStep(action="open"),
@@ -102,7 +104,8 @@ def test_run_on_the_ur_emulator_switches_the_outputs_in_order_and_arrives(tmp_pa
     """The CLI run (enabling input 2 held): every move arrives within 0.01 rad / 2 mm, measured
     by the robot; the emulator switched the outputs in the program's order; the real
     rtde_receive client reads the levels the run left; the recording's gripper state is the
-    robot's reported tool output 1 (level 0 = closed, so closed before the first open)."""
+    robot's reported tool output 1 (level 0 = closed, so closed before the first open); the
+    robot's payload includes the part while the gripper is closed."""
     program = _program()
     path = save_program(program, tmp_path / "ur_pick.program.json")
     out = tmp_path / "run.mcap"
@@ -121,12 +124,19 @@ def test_run_on_the_ur_emulator_switches_the_outputs_in_order_and_arrives(tmp_pa
             rx.disconnect()
         assert emu.wait_for("the control script received stop (255)")
         assert emu.count("watchdog: ") == 0, emu.log()  # commanded until teachapp ended it
-        changes = [line.split("] ", 1)[1] for line in emu.lines if "] digital output" in line]
+        changes = [
+            line.split("] ", 1)[1]
+            for line in emu.lines
+            if "] digital output" in line or "] set_payload" in line
+        ]
     assert changes == [
         "digital output tool 1 = 1",  # open
-        "digital output tool 1 = 0",  # close
+        "set_payload(0, [0, 0, 0])",
+        "digital output tool 1 = 0",  # close: the part's mass on the robot's payload
+        "set_payload(1.5, [0, 0, 0])",
         "digital output standard 5 = 1",
         "digital output tool 1 = 1",  # open
+        "set_payload(0, [0, 0, 0])",
         "digital output standard 5 = 0",
         "digital output tool 0 = 1",
     ]

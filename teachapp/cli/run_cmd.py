@@ -245,6 +245,7 @@ def _ur(
         digital_outputs=True,
         gripper_tool_output=g.tool_output,
         gripper_close_value=g.close_value,
+        part_mass_kg=program.part_mass_kg,
     )
     if mir_host is None:
         moves = program.moves()
@@ -267,11 +268,6 @@ def _ur(
         )
     else:
         echo(f"enabling input: digital input {enable_input}: hold it for the robot to move")
-    if program.part_mass_kg > 0.0:
-        echo(
-            f"⚠ the UR's payload setting stays {program.payload_kg:g} kg while the part "
-            f"({program.part_mass_kg:g} kg) is held: this run does not change it"
-        )
     return backend
 
 

@@ -106,6 +106,10 @@ class EmulatedArm:
         self.digital_inputs = 0
         self.digital_outputs = 0
         """``actual_digital_output_bits``: 0–7 standard, 8–15 configurable, 16–17 tool."""
+        self.payload_kg = float(config.payload_kg)
+        """The payload setting [kg] (``set_payload`` changes it)."""
+        self.payload_cog_m = tuple(float(v) for v in config.payload_cog_m)
+        """Its centre of gravity in the flange frame [m]."""
         self.outputs_frozen = False
         """``outputs-frozen`` was injected: output packages are ignored."""
         self.dropped = False
@@ -160,6 +164,14 @@ class EmulatedArm:
             now = time.monotonic()
             for n in names:
                 self.input_updated_wall_s[n] = now
+
+    def set_payload(self, mass_kg: float, cog_m: tuple[float, float, float]) -> None:
+        """``set_payload(m, cog)``: reported as ``payload`` / ``payload_cog`` from now on."""
+        with self.lock:
+            self.payload_kg = float(mass_kg)
+            self.payload_cog_m = tuple(float(v) for v in cog_m)
+            cog = ", ".join(f"{v:g}" for v in self.payload_cog_m)
+            self.log(f"set_payload({self.payload_kg:g}, [{cog}])")
 
     def write_digital_outputs(self, values: dict[str, object]) -> None:
         """An RTDE input package arrived: switch the outputs its masks select (module doc)."""
@@ -413,8 +425,8 @@ class EmulatedArm:
                 "standard_analog_output0": 0.0,
                 "standard_analog_output1": 0.0,
                 "ft_raw_wrench": tuple(hand),
-                "payload": self.config.payload_kg,
-                "payload_cog": tuple(self.config.payload_cog_m),
+                "payload": self.payload_kg,
+                "payload_cog": tuple(self.payload_cog_m),
                 "payload_inertia": zeros,
                 "tcp_offset": tuple(self.config.tcp_offset),
                 "output_bit_registers0_to_31": 0,

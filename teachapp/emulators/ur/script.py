@@ -13,7 +13,8 @@ cycle, on the RTDE registers::
 
 Commands emulated (numbers from the pinned 1.6.5 script): 8 ``zero_ftsensor``, 9 ``speedJ``
 (double registers 0–5 speeds [rad/s], 6 acceleration [rad/s²], 7 time [s]), 15 ``speed_stop``
-(double register 0 deceleration), 35 ``set_watchdog`` (double register 0 minimum frequency
+(double register 0 deceleration), 17 ``set_payload`` (double registers 0 mass [kg], 1–3 centre
+of gravity [m]), 35 ``set_watchdog`` (double register 0 minimum frequency
 [Hz]; ``rtde_set_watchdog("input_int_register_0", f, "stop")``), 40 ``get_tcp_offset`` (double
 output registers 0–5), 255 stop script. Any other command is answered "done" and printed as not
 emulated. Any other program just "runs" until stopped.
@@ -33,6 +34,7 @@ PORT = 30003
 CMD_ZERO_FT = 8
 CMD_SPEEDJ = 9
 CMD_SPEED_STOP = 15
+CMD_SET_PAYLOAD = 17
 CMD_SET_WATCHDOG = 35
 CMD_GET_TCP_OFFSET = 40
 CMD_STOP_SCRIPT = 255
@@ -125,6 +127,10 @@ class ControlScript:
         elif cmd == CMD_ZERO_FT:
             arm.zero_ft()
             self.log("zero_ftsensor()")
+        elif cmd == CMD_SET_PAYLOAD:
+            arm.set_payload(
+                regs.in_double(0), (regs.in_double(1), regs.in_double(2), regs.in_double(3))
+            )
         elif cmd == CMD_SET_WATCHDOG:
             arm.set_watchdog("input_int_register_0", regs.in_double(0))
         elif cmd == CMD_GET_TCP_OFFSET:

@@ -35,7 +35,9 @@ and returns at once, without waiting (the watchdog must be fed meanwhile). Every
 :meth:`read_state` compares the robot's ``actual_digital_output_bits`` with what was set: an
 output the robot does not report at its level within :data:`OUTPUT_CONFIRM_S` latches a fault.
 :meth:`set_gripper` is the tool output :attr:`URSetup.gripper_tool_output`, and
-``RobotState.gripper_closed`` is read from that output's reported level.
+``RobotState.gripper_closed`` is read from that output's reported level; with a part
+(:attr:`URSetup.part_mass_kg`) the robot's payload is set with it on close and without it on
+open (``setPayload``).
 """
 
 from __future__ import annotations
@@ -324,12 +326,30 @@ class URBackend(RobotBackend):
 
     def set_gripper(self, closed: bool) -> None:
         """Close (True) or open the gripper: its tool output (:attr:`URSetup.gripper_tool_output`)
-        at :attr:`URSetup.gripper_close_value` or the other level."""
-        k = self.setup.gripper_tool_output
+        at :attr:`URSetup.gripper_close_value` or the other level; with a part
+        (:attr:`URSetup.part_mass_kg`) the robot's payload then includes it while closed."""
+        setup = self.setup
+        k = setup.gripper_tool_output
         if k is None:
             raise RobotError("the UR backend has no gripper output (URSetup.gripper_tool_output)")
-        level = self.setup.gripper_close_value if closed else not self.setup.gripper_close_value
+        level = setup.gripper_close_value if closed else not setup.gripper_close_value
         self.set_digital_output("tool", k, level)
+        if setup.part_mass_kg > 0.0:
+            self.set_payload(setup.payload_kg + (setup.part_mass_kg if closed else 0.0))
+
+    def set_payload(self, mass_kg: float) -> None:
+        """The robot's payload setting: ``mass_kg`` [kg] at :attr:`URSetup.payload_cog_flange_m`
+        (ur_rtde's ``setPayload``: the control script's ``set_payload``; waits for the script's
+        answer, a few cycles)."""
+        if self._ctl is None:
+            raise RobotError("the UR backend is not connected; call connect() first")
+        cog = list(self.setup.payload_cog_flange_m)
+        try:
+            ok = bool(self._ctl.setPayload(float(mass_kg), cog))
+        except RuntimeError as exc:
+            raise RobotError(f"the UR did not take the payload {mass_kg:g} kg: {exc}") from None
+        if not ok:
+            raise RobotError(f"the UR refused the payload {mass_kg:g} kg (setPayload)")
 
     @property
     def digital_output_bits(self) -> int:

@@ -50,6 +50,10 @@ class URSetup:
     """The tool digital output (0–1) that drives the gripper; None: no gripper teachapp drives."""
     gripper_close_value: bool = True
     """The level of :attr:`gripper_tool_output` that closes the gripper."""
+    part_mass_kg: float = 0.0
+    """The part the gripper picks [kg]: closing it sets the robot's payload to
+    :attr:`payload_kg` plus this, opening it back to :attr:`payload_kg` (at
+    :attr:`payload_cog_flange_m`), as the exported URScript's ``set_payload`` does."""
 
     def __post_init__(self) -> None:
         if self.enable_input is not None and not 0 <= self.enable_input <= ENABLE_INPUT_MAX:
