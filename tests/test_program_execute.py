@@ -43,16 +43,18 @@ def tcp_arm(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.array(T.translation), np.array(pin.log3(T.rotation))
 
 
-def _teach(path: Path) -> list[WaypointRecord]:
-    """A 'teaching' recording: the simulator moved by hand-written commands, a waypoint after
-    each motion (as a worker marks one after settling)."""
+def _teach(
+    path: Path, motions: list[tuple[np.ndarray, float, float, float]] = MOTIONS
+) -> list[WaypointRecord]:
+    """A 'teaching' recording: the simulator moved by hand-written commands (``motions``), a
+    waypoint after each motion (as a worker marks one after settling)."""
     sim = SimulatedChimera(DESC, q0_rad=start_pose_behind(DESC))
     sim.connect()
     waypoints = []
     with DemoRecorder.create(
         path, description=DESC, params=ControllerParams(), fsync=False, blocking=True
     ) as rec:
-        for qd, v, w, duration in MOTIONS:
+        for qd, v, w, duration in motions:
             for _ in range(int(duration / sim.period_s)):
                 s = sim.read_state()
                 rec.log_tick(
@@ -79,6 +81,14 @@ def _teach(path: Path) -> list[WaypointRecord]:
 def taught(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[WaypointRecord]]:
     path = tmp_path_factory.mktemp("teach") / "taught.mcap"
     return path, _teach(path)
+
+
+@pytest.fixture(scope="module")
+def taught_short(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A recording of the first motion only: for the tests of files, not of motion."""
+    path = tmp_path_factory.mktemp("teach-short") / "short.mcap"
+    _teach(path, MOTIONS[:1])
+    return path
 
 
 def tcp_world(q: np.ndarray, base: np.ndarray) -> np.ndarray:
@@ -192,12 +202,10 @@ def test_feedback_corrects_actuator_errors(
     assert report.max_tcp_error_m < 1e-3
 
 
-def test_cli_replay_execute_never_overwrites(
-    taught: tuple[Path, list[WaypointRecord]], tmp_path: Path
-) -> None:
+def test_cli_replay_execute_never_overwrites(taught_short: Path, tmp_path: Path) -> None:
     """`teachapp replay --execute --out X` writes X; again without --force it exits 2 and keeps
     X; with --force it replaces X (and leaves nothing else behind)."""
-    path, _ = taught
+    path = taught_short
     out = tmp_path / "again.mcap"
     assert main(["replay", str(path), "--execute", "--out", str(out), "--speed-scale", "1"]) == 0
     assert out.exists()
@@ -206,5 +214,5 @@ def test_cli_replay_execute_never_overwrites(
     assert out.stat().st_size == size
     out.write_bytes(b"old")
     assert main(["replay", str(path), "--execute", "--out", str(out), "--force"]) == 0
-    assert len(load_recording(out).waypoints) == len(MOTIONS)
+    assert len(load_recording(out).waypoints) == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["again.mcap"]
