@@ -18,13 +18,22 @@ stretches towards the elbow singularity q3 = 0 halfway): a linear move there is 
 Q_C = np.array([0.3, -1.7, 1.2, -1.2, -1.57, 0.0])  # [rad] well inside the workspace
 
 
-def move(q_rad: np.ndarray, label: str = "", base: tuple[float, float, float] = (0, 0, 0)):
-    tcp, base_pose = taught_pose(DESC, q_rad, base)
+def move(
+    q_rad: np.ndarray,
+    label: str = "",
+    base: tuple[float, float, float] = (0, 0, 0),
+    desc: RobotDescription = DESC,
+    **fields: float,
+) -> MoveStep:
+    """A joint move to ``q_rad`` taught with the base at ``base`` (x, y, θ) on ``desc``;
+    ``fields``: the step's other fields (speed, acceleration, …)."""
+    tcp, base_pose = taught_pose(desc, q_rad, base)
     return MoveStep(
         label=label,
         q_rad=tuple(float(v) for v in q_rad),  # type: ignore[arg-type]
         tcp_pose=tcp,
         base_pose_world=base_pose,
+        **fields,  # type: ignore[arg-type]
     )
 
 

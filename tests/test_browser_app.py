@@ -1,6 +1,7 @@
 """The teaching page in a real browser: headless Chromium driven by playwright.
 
-One server and one browser page for the module. Chromium comes from Debian
+One server and one browser for the module: the main page, then one tab through a freezable
+proxy for the token link and the liveness test. Chromium comes from Debian
 (``apt-get install chromium``; ``make test`` installs it when run as root). Without it these
 tests skip locally and FAIL when ``CI=true``, so CI cannot silently lose them.
 """

@@ -23,7 +23,7 @@ from teachapp.program.trajectory import DEFAULT_JOINT_ACCEL_RAD_S2
 from teachapp.recording.reader import load_recording
 from teachapp.recording.records import EventRecord, TickRecord, WaypointRecord
 from teachapp.recording.writer import DemoRecorder
-from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
+from teachapp.robot.backend import RobotCommand, WrappedBackend
 from teachapp.robot.sim import SimulatedChimera, start_pose_behind
 
 DESC = RobotDescription.named("chimera-ur10")
@@ -139,36 +139,18 @@ def test_execute_reaches_every_waypoint_within_limits(
     assert any(e.kind == "program" for e in replay.events)
 
 
-class ActuatorGainError(RobotBackend):
+class ActuatorGainError(WrappedBackend):
     """The simulator, but every applied velocity is off by a factor (an imperfect actuator)."""
 
     def __init__(self, inner: SimulatedChimera, gain: float) -> None:
-        self.inner, self.gain = inner, gain
-
-    def connect(self) -> None:
-        self.inner.connect()
-
-    def disconnect(self) -> None:
-        self.inner.disconnect()
-
-    def read_state(self) -> RobotState:
-        return self.inner.read_state()
+        super().__init__(inner)
+        self.gain = gain
 
     def send_command(self, command: RobotCommand) -> RobotCommand:
         g = self.gain
         return self.inner.send_command(
             RobotCommand(command.qd_rad_s * g, command.base_v_m_s * g, command.base_omega_rad_s * g)
         )
-
-    def stop(self) -> None:
-        self.inner.stop()
-
-    def reset_protective_stop(self) -> None:
-        self.inner.reset_protective_stop()
-
-    @property
-    def period_s(self) -> float:
-        return self.inner.period_s
 
 
 @pytest.mark.parametrize("gain", [0.9, 1.08])

@@ -17,40 +17,22 @@ from teachapp.program.run import (
     run_to_end,
     taught_tcp_world,
 )
-from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
+from teachapp.robot.backend import RobotCommand, WrappedBackend
 from teachapp.robot.sim import SimulatedChimera
 
 
-class DeadBandBase(RobotBackend):
+class DeadBandBase(WrappedBackend):
     """The simulator with a base that ignores forward commands below ``v_min`` [m/s]: under
     the executor's feedback (v = k_x e_x near the goal) it stops about v_min / k_x short, as a
     real base stops a few centimetres off."""
 
     def __init__(self, inner: SimulatedChimera, v_min_m_s: float) -> None:
-        self.inner, self.v_min = inner, v_min_m_s
-
-    def connect(self) -> None:
-        self.inner.connect()
-
-    def disconnect(self) -> None:
-        self.inner.disconnect()
-
-    def read_state(self) -> RobotState:
-        return self.inner.read_state()
+        super().__init__(inner)
+        self.v_min = v_min_m_s
 
     def send_command(self, command: RobotCommand) -> RobotCommand:
         v = command.base_v_m_s if abs(command.base_v_m_s) >= self.v_min else 0.0
         return self.inner.send_command(RobotCommand(command.qd_rad_s, v, command.base_omega_rad_s))
-
-    def stop(self) -> None:
-        self.inner.stop()
-
-    def reset_protective_stop(self) -> None:
-        self.inner.reset_protective_stop()
-
-    @property
-    def period_s(self) -> float:
-        return self.inner.period_s
 
 
 def program() -> Program:

@@ -15,13 +15,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from program_helpers import move
 
 from teachapp.cli.run_cmd import _refuse_on_ur
 from teachapp.emulators.ur.arm import EmulatedArm
 from teachapp.emulators.ur.config import EmulatorConfig
 from teachapp.errors import InvalidInputError, RobotError
 from teachapp.kinematics.mobile_manipulator import RobotDescription
-from teachapp.program.editing import taught_pose
 from teachapp.program.execute import run_program
 from teachapp.program.model import (
     GripperConfig,
@@ -50,15 +50,7 @@ BASE = (1.5, -0.5, 0.4)  # [m, m, rad] where the fixed arm was taught in Σ_W
 
 
 def _move(q: np.ndarray, label: str, base: tuple[float, float, float] = BASE) -> MoveStep:
-    tcp, base_pose = taught_pose(DESC, q, base)
-    return MoveStep(
-        label=label,
-        q_rad=tuple(float(v) for v in q),  # type: ignore[arg-type]
-        tcp_pose=tcp,
-        base_pose_world=base_pose,
-        speed=1.0,
-        acceleration=2.0,
-    )
+    return move(q, label, base, DESC, speed=1.0, acceleration=2.0)
 
 
 def _program() -> Program:

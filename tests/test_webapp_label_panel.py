@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import hashlib
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +21,7 @@ from teachapp.control.params import ControllerParams
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.label import label_path_of, read_label
 from teachapp.recording.reader import load_recording
+from teachapp.recording.records import TickRecord
 from teachapp.recording.synthetic import synthetic_tick
 from teachapp.recording.trim import MARGIN_S
 from teachapp.recording.writer import DemoRecorder
@@ -42,7 +43,8 @@ def click(handle: Any, client: Any = None, client_id: int | None = None) -> None
         cb(GuiEvent(client=client, client_id=client_id, target=handle))
 
 
-def _recording(path: Path) -> Path:
+def _recording(path: Path, ticks: Iterable[TickRecord] | None = None) -> Path:
+    """A "weld" recording of ``ticks`` (default: 50 synthetic ones)."""
     with DemoRecorder.create(
         path,
         description=RobotDescription.named(),
@@ -51,8 +53,8 @@ def _recording(path: Path) -> Path:
         blocking=True,
         task="weld",
     ) as rec:
-        for i in range(50):
-            rec.log_tick(synthetic_tick(i))
+        for tick in ticks if ticks is not None else map(synthetic_tick, range(50)):
+            rec.log_tick(tick)
     return rec.path
 
 
@@ -104,22 +106,15 @@ def test_trim_writes_a_new_file_without_the_idle_ends_and_keeps_the_take(
     """1 s idle, 0.5 s of guiding, 1 s idle: *Trim* writes NAME-trimmed.mcap holding the active
     half second plus the documented margin, the panel now names the new file, and the take is
     untouched; a second trim of the take picks a new name."""
-    path = tmp_path / "take.mcap"
-    with DemoRecorder.create(
-        path,
-        description=RobotDescription.named(),
-        params=ControllerParams(),
-        fsync=False,
-        blocking=True,
-        task="weld",
-    ) as rec:
-        for i in range(1250):  # 2.5 s at 500 Hz
-            tick = synthetic_tick(i)
-            rec.log_tick(tick if 500 <= i < 750 else _idle(tick))
-    sha = hashlib.sha256(rec.path.read_bytes()).hexdigest()
+    ticks = (synthetic_tick(i) for i in range(1250))  # 2.5 s at 500 Hz
+    take = _recording(
+        tmp_path / "take.mcap",
+        (tick if 500 <= tick_index < 750 else _idle(tick) for tick_index, tick in enumerate(ticks)),
+    )
+    sha = hashlib.sha256(take.read_bytes()).hexdigest()
     allowed = {"yes": False}
     panel = LabelPanel(server.gui, may_act=lambda _id, _client: allowed["yes"])
-    panel.show_for(rec.path, "weld")
+    panel.show_for(take, "weld")
     client = FakeClient(HOLDER)
     click(panel.trim_button, client, HOLDER)  # not in control: nothing written
     assert sorted(p.name for p in tmp_path.iterdir()) == ["take.mcap"]
@@ -132,7 +127,7 @@ def test_trim_writes_a_new_file_without_the_idle_ends_and_keeps_the_take(
     assert active_s <= duration_s <= active_s + 2 * MARGIN_S + 0.01
     assert trimmed.ticks[0].t_ns >= int((1.0 - MARGIN_S - 0.01) * 1e9)
     assert panel.recording == out and "take-trimmed.mcap" in panel.name.content
-    assert hashlib.sha256(rec.path.read_bytes()).hexdigest() == sha
-    panel.show_for(rec.path, "weld")
+    assert hashlib.sha256(take.read_bytes()).hexdigest() == sha
+    panel.show_for(take, "weld")
     click(panel.trim_button, client, HOLDER)
     assert (tmp_path / "take-trimmed-1.mcap").exists()

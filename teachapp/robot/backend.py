@@ -158,3 +158,42 @@ class RobotBackend(ABC):
     @abstractmethod
     def period_s(self) -> float:
         """The robot's control period [s] (2 ms at 500 Hz for a UR e-series)."""
+
+
+class WrappedBackend(RobotBackend):
+    """``inner`` with every call passed through: a subclass overrides only what it changes (a
+    pacing to the wall clock, injected faults, a test's imperfect actuator)."""
+
+    def __init__(self, inner: RobotBackend) -> None:
+        self.inner = inner
+
+    def connect(self) -> None:
+        self.inner.connect()
+
+    def read_state(self) -> RobotState:
+        return self.inner.read_state()
+
+    def send_command(self, command: RobotCommand) -> RobotCommand:
+        return self.inner.send_command(command)
+
+    def stop(self) -> None:
+        self.inner.stop()
+
+    def reset_protective_stop(self) -> None:
+        self.inner.reset_protective_stop()
+
+    def disconnect(self) -> None:
+        self.inner.disconnect()
+
+    def set_gripper(self, closed: bool) -> None:
+        self.inner.set_gripper(closed)
+
+    def set_digital_output(self, target: str, index: int, value: bool) -> None:
+        self.inner.set_digital_output(target, index, value)
+
+    def part_position_world(self) -> NDArray[np.float64] | None:
+        return self.inner.part_position_world()
+
+    @property
+    def period_s(self) -> float:
+        return self.inner.period_s

@@ -20,14 +20,14 @@ from __future__ import annotations
 
 import time
 
-from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
+from teachapp.robot.backend import RobotBackend, RobotCommand, WrappedBackend
 
 
-class PacedBackend(RobotBackend):
+class PacedBackend(WrappedBackend):
     """``inner`` with :meth:`send_command` paced to its control period (module docstring)."""
 
     def __init__(self, inner: RobotBackend) -> None:
-        self.inner = inner
+        super().__init__(inner)
         self._period_ns = round(inner.period_s * 1e9)
         self._t0_ns: int | None = None
         self._k = 0
@@ -37,19 +37,6 @@ class PacedBackend(RobotBackend):
         """The longest time between the returns of two commands of ``inner`` [s] (a real
         robot's watchdog limits it)."""
         self._last_send_ns: int | None = None
-
-    @property
-    def period_s(self) -> float:
-        return self.inner.period_s
-
-    def connect(self) -> None:
-        self.inner.connect()
-
-    def disconnect(self) -> None:
-        self.inner.disconnect()
-
-    def read_state(self) -> RobotState:
-        return self.inner.read_state()
 
     def send_command(self, command: RobotCommand) -> RobotCommand:
         applied = self.inner.send_command(command)
@@ -69,18 +56,6 @@ class PacedBackend(RobotBackend):
         if deadline > now:
             time.sleep((deadline - now) * 1e-9)
         return applied
-
-    def stop(self) -> None:
-        self.inner.stop()
-
-    def reset_protective_stop(self) -> None:
-        self.inner.reset_protective_stop()
-
-    def set_gripper(self, closed: bool) -> None:
-        self.inner.set_gripper(closed)
-
-    def set_digital_output(self, target: str, index: int, value: bool) -> None:
-        self.inner.set_digital_output(target, index, value)
 
 
 __all__ = ["PacedBackend"]

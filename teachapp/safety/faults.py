@@ -37,7 +37,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from teachapp.errors import InvalidInputError
-from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState
+from teachapp.robot.backend import RobotBackend, RobotCommand, RobotState, WrappedBackend
 
 Array = NDArray[np.float64]
 
@@ -95,7 +95,7 @@ class FaultLog:
     active: list[tuple[FaultKind, ...]] = field(default_factory=list)
 
 
-class FaultInjectingBackend(RobotBackend):
+class FaultInjectingBackend(WrappedBackend):
     """A :class:`RobotBackend` that forwards to ``inner`` and corrupts its state (module doc)."""
 
     def __init__(
@@ -105,7 +105,7 @@ class FaultInjectingBackend(RobotBackend):
         *,
         keep_log: bool = True,
     ) -> None:
-        self.inner = inner
+        super().__init__(inner)
         self.faults = sorted(faults, key=lambda f: f.start_s)
         self.keep_log = keep_log
         """Append every read to :attr:`log` (for tests; off for long runs: it grows per tick)."""
@@ -124,23 +124,7 @@ class FaultInjectingBackend(RobotBackend):
         self._frozen_t_ns: int | None = None
         self._k = 0
 
-    # --- RobotBackend -------------------------------------------------------------------------
-    def connect(self) -> None:
-        self.inner.connect()
-
-    def disconnect(self) -> None:
-        self.inner.disconnect()
-
-    def stop(self) -> None:
-        self.inner.stop()
-
-    def reset_protective_stop(self) -> None:
-        self.inner.reset_protective_stop()
-
-    @property
-    def period_s(self) -> float:
-        return self.inner.period_s
-
+    # --- RobotBackend (what it changes) --------------------------------------------------------
     def read_state(self) -> RobotState:
         state = self.inner.read_state()
         t_s = state.t_ns * 1e-9
