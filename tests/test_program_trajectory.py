@@ -15,6 +15,7 @@ from teachapp.program.profiles import Trapezoid
 from teachapp.program.trajectory import (
     BASE_DRIVE_EPS_M,
     ProgramLimits,
+    base_moves,
     base_phases,
     base_pose_along,
     plan_program,
@@ -130,3 +131,11 @@ def test_singular_joint_line_is_refused() -> None:
 def test_speed_scale_is_validated() -> None:
     with pytest.raises(InvalidInputError, match="speed scale"):
         ProgramLimits.for_arm(ARM, speed_scale=0.0)
+
+
+def test_a_base_moves_only_beyond_a_millimetre_or_a_milliradian_across_pi() -> None:
+    """One rule for executor, ``run --robot ur`` and URScript: a turn across ±π is short."""
+    assert not base_moves((1.0, 2.0, math.pi - 1e-4), (1.0005, 2.0, -math.pi + 1e-4))
+    assert base_moves((1.0, 2.0, math.pi - 1e-3), (1.0, 2.0, -math.pi + 1e-3))
+    assert base_moves((0.0, 0.0, 0.0), (0.0008, 0.0008, 0.0))  # 1.13 mm
+    assert not base_moves(np.array([0.0, 0.0, 0.0]), (0.0007, 0.0007, 0.0))  # 0.99 mm

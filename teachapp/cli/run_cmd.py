@@ -194,11 +194,8 @@ class _StepKeys:
 
 def _refuse_on_ur(program: Program, *, fixed_base: bool) -> None:
     """InvalidInputError (one line) for what ``run --robot ur`` cannot execute (module doc)."""
-    import math
-
     from teachapp.program.model import GripperStep
-    from teachapp.program.run import BASE_MOVE_EPS_M, BASE_MOVE_EPS_RAD
-    from teachapp.program.trajectory import wrap_angle
+    from teachapp.program.trajectory import base_moves, base_offset
 
     g = program.gripper
     if (g.close_script or g.open_script) and any(isinstance(s, GripperStep) for s in program.steps):
@@ -215,9 +212,8 @@ def _refuse_on_ur(program: Program, *, fixed_base: bool) -> None:
     b0 = first.base_tuple()
     for i, move in moves[1:]:
         b = move.base_tuple()
-        d_m = math.hypot(b[0] - b0[0], b[1] - b0[1])
-        d_rad = abs(wrap_angle(b[2] - b0[2]))
-        if d_m > BASE_MOVE_EPS_M or d_rad > BASE_MOVE_EPS_RAD:
+        if base_moves(b0, b):
+            d_m, d_rad = base_offset(b0, b)
             raise InvalidInputError(
                 f"program {program.name!r}: step {i} moves the base ({100 * d_m:.1f} cm, "
                 f"{d_rad:.3f} rad from step {i0}'s base pose) and the UR has no base here: "

@@ -79,6 +79,7 @@ from teachapp.program.trajectory import (
     DEFAULT_BASE_TURN_ACCEL_RAD_S2,
     DEFAULT_BASE_TURN_RAD_S,
     ProgramLimits,
+    base_moves,
     base_phases,
     base_pose_along,
     wrap_angle,
@@ -107,8 +108,6 @@ FIRST_MOVE_SCALE = 0.25  # [-] the move to the first pose runs at this fraction
 DWELL_S = 0.5  # [s] settle at each move before its arrival is measured
 BASE_TOLERANCE_M = 0.05  # [m] a base further than this from its target stops the run
 BASE_HEADING_TOLERANCE_RAD = 0.05  # [rad]
-BASE_MOVE_EPS_M = 1e-3  # [m] a base target closer than this is not driven to
-BASE_MOVE_EPS_RAD = 1e-3  # [rad]
 REBASE_EPS = 1e-6  # [m] and [rad]: a base this close needs no re-based arm target
 ARRIVAL_JOINT_TOL_RAD = 0.01  # [rad] the arrival tolerance `run` reports against
 ARRIVAL_TCP_TOL_M = 0.002  # [m]
@@ -557,9 +556,7 @@ class ProgramRun:
         b_target = np.array(step.base_tuple())
         scale = self._speed * (self.options.first_move_scale if self._n_moves_done == 0 else 1.0)
         # 1. The base, the arm held.
-        d_pos = math.hypot(*(b_target[:2] - b0[:2]))
-        d_th = abs(wrap_angle(float(b_target[2] - b0[2])))
-        if d_pos > BASE_MOVE_EPS_M or d_th > BASE_MOVE_EPS_RAD:
+        if base_moves(b0, b_target):
             o = self.options
             limits = ProgramLimits(
                 qd_max_rad_s=tuple(self.program.robot.arm.qd_max_rad_s),

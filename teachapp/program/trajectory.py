@@ -46,9 +46,35 @@ SINGULARITY_MARGIN = 0.02  # [-] and [m]: |sin q3|, |sin q5|, |S| stay above thi
 BASE_DRIVE_EPS_M = 1e-4  # [m] shorter moves are a pure turn (the offset stays)
 
 
+BASE_MOVE_EPS_M = 1e-3  # [m] a base pose change below this is no base move
+BASE_MOVE_EPS_RAD = 1e-3  # [rad]
+
+
 def wrap_angle(angle_rad: float) -> float:
     """The angle in (−π, π] [rad]."""
     return math.remainder(angle_rad, 2.0 * math.pi)
+
+
+BasePoseWorld = Sequence[float] | NDArray[np.float64]
+"""A base pose (x [m], y [m], θ [rad]) in Σ_W."""
+
+
+def base_offset(from_world: BasePoseWorld, to_world: BasePoseWorld) -> tuple[float, float]:
+    """Distance [m] and |heading change| [rad] between two base poses (x, y, θ) in Σ_W."""
+    return (
+        math.hypot(
+            float(to_world[0]) - float(from_world[0]), float(to_world[1]) - float(from_world[1])
+        ),
+        abs(wrap_angle(float(to_world[2]) - float(from_world[2]))),
+    )
+
+
+def base_moves(from_world: BasePoseWorld, to_world: BasePoseWorld) -> bool:
+    """Whether going from one base pose to the other drives the base (the one rule for the
+    executor's base phase, ``run --robot ur``'s refusal and the URScript's base comments):
+    further than :data:`BASE_MOVE_EPS_M` or turned by more than :data:`BASE_MOVE_EPS_RAD`."""
+    d_m, d_rad = base_offset(from_world, to_world)
+    return d_m > BASE_MOVE_EPS_M or d_rad > BASE_MOVE_EPS_RAD
 
 
 @dataclass(frozen=True)

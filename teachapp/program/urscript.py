@@ -41,7 +41,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 from typing import Literal
 
@@ -56,12 +55,11 @@ from teachapp.program.model import (
     effective_blend_m,
 )
 from teachapp.program.run import FIRST_MOVE_SCALE
+from teachapp.program.trajectory import base_moves
 
 SUFFIX = ".script"
 LOAD_MODES: tuple[str, ...] = ("polyscope", "socket")
 LoadMode = Literal["polyscope", "socket"]
-BASE_MOVE_EPS_M = 1e-3  # [m] a base pose change below this is no base step
-BASE_MOVE_EPS_RAD = 1e-3  # [rad]
 
 
 def _comment(text: str) -> str:
@@ -126,10 +124,7 @@ def urscript_of_program(program: Program, *, load: str = "polyscope") -> str:
         label = f' "{_comment(step.label)}"' if step.label else ""
         if isinstance(step, MoveStep):
             bx, by, bth = step.base_tuple()
-            if base_prev is not None and (
-                math.hypot(bx - base_prev[0], by - base_prev[1]) > BASE_MOVE_EPS_M
-                or abs(math.remainder(bth - base_prev[2], 2 * math.pi)) > BASE_MOVE_EPS_RAD
-            ):
+            if base_prev is not None and base_moves(base_prev, (bx, by, bth)):
                 lines += [
                     f"  # step {i}: BASE MOVE to x={bx:.4f} m, y={by:.4f} m, "
                     f"theta={bth:.4f} rad (world)",
