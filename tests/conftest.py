@@ -11,13 +11,20 @@
   Replay a failure: a CI failure replays exactly with ``CI=true pytest tests/test_x.py::test_y``;
   a local one is replayed by re-running the test (the database), or by pasting the printed
   ``@reproduce_failure(...)`` decorator; ``pytest --hypothesis-seed=N`` pins a local run.
+- SIGINT is delivered as usual even when the suite was started as a shell's background job
+  (which starts with SIGINT ignored and would pass that on to every child): the tests that
+  stop ``teachapp serve`` with Ctrl-C's signal need it.
 """
 
 from __future__ import annotations
 
 import os
+import signal
 
 os.environ.setdefault("MPLBACKEND", "Agg")
+if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+    # A handler (unlike SIG_IGN) is reset to the default at exec: children get SIGINT back.
+    signal.signal(signal.SIGINT, signal.default_int_handler)
 
 import pytest
 from hypothesis import HealthCheck, settings

@@ -238,11 +238,16 @@ def test_dragging_the_gizmo_moves_the_robot(live: tuple[TeachServer, Any]) -> No
         page.mouse.up()
         time.sleep(0.2)
     assert grabbed is not None, "no drag of the gizmo's translation arrow reached the server"
-    time.sleep(0.5)
-    tick = ts.session.view.latest
-    assert tick is not None
-    moved = np.array(tick.tcp_position_world_m) - p0
-    assert float(moved @ grabbed) > 0.5 * float(grabbed @ grabbed)
+
+    def halfway_along_the_drag() -> bool:
+        # The TCP follows the target: it has gone half of the dragged offset along it (how fast
+        # depends on the spring and on this machine's load, not asserted here).
+        tick = ts.session.view.latest
+        assert tick is not None
+        moved = np.array(tick.tcp_position_world_m) - p0
+        return float(moved @ grabbed) > 0.5 * float(grabbed @ grabbed)
+
+    wait_until(halfway_along_the_drag, what="the TCP to follow the dragged target")
     page.mouse.up()
     wait_until(lambda: not ts.session.hand.holding, what="release at drag end")
 

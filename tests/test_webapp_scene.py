@@ -244,7 +244,12 @@ def run_serve_until_ready(args: list[str], *, check_url: bool) -> str:
                 assert response.status == 200
     finally:
         proc.send_signal(signal.SIGINT)
-        code = proc.wait(timeout=30)
+        try:
+            code = proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()  # a failed test leaves no server running
+            proc.wait(10)
+            raise
     assert code == 0, "".join(lines)
     return text
 
