@@ -116,7 +116,16 @@ class StepDiagnostics:
 
 
 def wrench_sensor_to_base(kin: ArmState, wrench_sensor: Array) -> Array:
-    """The sensor reading (Σ_S, torque about the sensor origin) as w_ext in Σ_B about the EE.
+    """The sensor reading (Σ_S, torque about the sensor origin) as w_ext in Σ_B about the EE,
+    shape (6,): :func:`wrench_sensor_to_base_floats` as an array."""
+    return np.array(wrench_sensor_to_base_floats(kin, wrench_sensor))
+
+
+def wrench_sensor_to_base_floats(
+    kin: ArmState, wrench_sensor: Array
+) -> tuple[float, float, float, float, float, float]:
+    """The sensor reading (Σ_S, torque about the sensor origin) as w_ext in Σ_B about the EE,
+    as six floats (force [N], torque [N·m]).
 
     f_B = R_BS f_S,    τ_E = R_BS τ_S + (p_S − p_E) × f_B
     """
@@ -129,15 +138,13 @@ def wrench_sensor_to_base(kin: ArmState, wrench_sensor: Array) -> Array:
     psx, psy, psz = kin.p_sensor_base_m.tolist()
     pex, pey, pez = kin.p_ee_base_m.tolist()
     dx, dy, dz = psx - pex, psy - pey, psz - pez
-    return np.array(
-        [
-            fx,
-            fy,
-            fz,
-            r00 * stx + r01 * sty + r02 * stz + dy * fz - dz * fy,
-            r10 * stx + r11 * sty + r12 * stz + dz * fx - dx * fz,
-            r20 * stx + r21 * sty + r22 * stz + dx * fy - dy * fx,
-        ]
+    return (
+        fx,
+        fy,
+        fz,
+        r00 * stx + r01 * sty + r02 * stz + dy * fz - dz * fy,
+        r10 * stx + r11 * sty + r12 * stz + dz * fx - dx * fz,
+        r20 * stx + r21 * sty + r22 * stz + dx * fy - dy * fx,
     )
 
 
@@ -151,8 +158,8 @@ def controller_step(
     """
     g = gains
     _, _, q3, _, q5, _ = kin.q_rad.tolist()
-    w_ext = wrench_sensor_to_base(kin, wrench_sensor)
-    fx, fy, fz, tqx, tqy, tqz = w_ext.tolist()
+    w_ext = wrench_sensor_to_base_floats(kin, wrench_sensor)
+    fx, fy, fz, tqx, tqy, tqz = w_ext
     ux, uy, uz = kin.p_ee_arm_m.tolist()
 
     # Zones (§3.1) and the trailer-hitch projection to the base (Eq. 7, corrected).
@@ -238,17 +245,18 @@ def controller_step(
         det_j = float(np.linalg.det(jac))
 
     command = RobotCommand(qd_rad_s=qd, base_v_m_s=base_v, base_omega_rad_s=base_w)
-    # One allocation for the five feedback wrenches (rows are independent views); a flat list
-    # converts faster than nested ones.
+    # One allocation for w_ext and the five feedback wrenches (rows are independent views); a
+    # flat list converts faster than nested ones.
     wrenches = np.array(
         [
+            *w_ext,
             *(fsx, fsy, 0.0, 0.0, 0.0, 0.0),
             *(fex, fey, fez, 0.0, 0.0, 0.0),
             *w5[:6],
             *(fhx, fhy, fhz, 0.0, 0.0, 0.0),
             *(fbx, fby, fbz, w5[3], w5[4], w5[5]),
         ]
-    ).reshape(5, 6)
+    ).reshape(6, 6)
     diag = StepDiagnostics(
         mode=mode,
         r_m=r_m,
@@ -256,12 +264,12 @@ def controller_step(
         f_radial_n=f_r,
         f_mir_n=f_mir,
         tau_mir_nm=tau_mir,
-        wrench_ext_base=w_ext,
-        wrench_spring_base=wrenches[0],
-        wrench_elbow_base=wrenches[1],
-        wrench_wrist_base=wrenches[2],
-        wrench_shoulder_base=wrenches[3],
-        wrench_feedback_base=wrenches[4],
+        wrench_ext_base=wrenches[0],
+        wrench_spring_base=wrenches[1],
+        wrench_elbow_base=wrenches[2],
+        wrench_wrist_base=wrenches[3],
+        wrench_shoulder_base=wrenches[4],
+        wrench_feedback_base=wrenches[5],
         twist_ee_base=twist,
         elbow_guard_active=elbow_on,
         wrist_guard_active=wrist_on,

@@ -220,10 +220,14 @@ class ArmState:
 class ArmKinematics:
     """Fast arm kinematics in Σ_B for the control step (pinocchio).
 
-    One :meth:`update` runs ``computeJointJacobians`` (which includes forward kinematics),
-    ``updateFramePlacements`` and one ``getFrameJacobian`` in the LOCAL_WORLD_ALIGNED frame of
-    the TCP, i.e. the Jacobian of the EE point expressed in Σ_B, plus the closed-form distances
-    |sin q3|, |sin q5|, S. :meth:`measures` adds det J, √det(JJᵀ) and σ_min (an SVD).
+    One :meth:`update` runs ``computeJointJacobians`` (which includes forward kinematics), one
+    ``getFrameJacobian`` in the LOCAL_WORLD_ALIGNED frame of the TCP, i.e. the Jacobian of the
+    EE point expressed in Σ_B, and ``updateFramePlacement`` for the three frames it reports
+    (TCP, sensor, P56: the same products oMi · placement as ``updateFramePlacements`` computes
+    for every frame, and the placement comes back without indexing ``data.oMf``, which costs
+    more than the product), plus the closed-form distances |sin q3|, |sin q5|, S.
+    :meth:`measures` adds det J, √det(JJᵀ) and σ_min (an SVD). Only those frames of
+    ``data.oMf`` are current after an update.
     """
 
     def __init__(self, desc: RobotDescription) -> None:
@@ -247,12 +251,10 @@ class ArmKinematics:
         """Kinematics at ``q_rad`` (shape (6,)) [rad]; about 5–7 µs (``teachapp bench``)."""
         model, data = self.model, self.data
         pin.computeJointJacobians(model, data, q_rad)
-        pin.updateFramePlacements(model, data)
         jac = pin.getFrameJacobian(model, data, self.tcp_id, self._lwa)
-        oMf = data.oMf
         # `.homogeneous` is a fresh 4×4 array: one access per frame, no view into data.
-        H_tcp = oMf[self.tcp_id].homogeneous
-        H_sensor = oMf[self.sensor_id].homogeneous
+        H_tcp = pin.updateFramePlacement(model, data, self.tcp_id).homogeneous
+        H_sensor = pin.updateFramePlacement(model, data, self.sensor_id).homogeneous
         p_ee = H_tcp[:3, 3]
         q2, q3, q4, q5 = float(q_rad[1]), float(q_rad[2]), float(q_rad[3]), float(q_rad[4])
         return ArmState(
@@ -263,7 +265,7 @@ class ArmKinematics:
             R_base_sensor=H_sensor[:3, :3],
             p_sensor_base_m=H_sensor[:3, 3],
             jac_ee_base=jac,
-            p56_base_m=oMf[self.p56_id].homogeneous[:3, 3],
+            p56_base_m=pin.updateFramePlacement(model, data, self.p56_id).homogeneous[:3, 3],
             elbow=abs(math.sin(q3)),
             wrist=abs(math.sin(q5)),
             shoulder_m=shoulder_metric_of_m(self._a2, self._a3, self._d5, q2, q3, q4),

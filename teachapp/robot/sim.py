@@ -46,6 +46,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import truediv
 
 import numpy as np
 import pinocchio as pin
@@ -176,8 +177,9 @@ class SimulatedChimera(RobotBackend):
         self._q_list = q.tolist()
         self._qd = np.zeros(6)
         pose = np.zeros(3) if base_pose_world is None else np.array(base_pose_world, dtype=float)
-        self._base = pose.reshape(3)
-        self._base_twist = np.zeros(2)
+        x, y, th = pose.reshape(3).tolist()
+        self._base_pose_world = (x, y, th)  # (x [m], y [m], θ [rad]); floats: fewer arrays
+        self._base_twist_base = (0.0, 0.0)  # (v [m/s], ω [rad/s])
         self._t_ns = 0
         self._stop = False
         self._stop_reason = ""
@@ -217,8 +219,8 @@ class SimulatedChimera(RobotBackend):
             t_ns=self._t_ns,
             q_rad=self._q.copy(),
             qd_rad_s=self._qd.copy(),
-            base_pose_world=self._base.copy(),
-            base_twist_base=self._base_twist.copy(),
+            base_pose_world=np.array(self._base_pose_world),
+            base_twist_base=np.array(self._base_twist_base),
             wrench_sensor=self._wrench_sensor.copy(),
             wrench_seq=self._seq,
             protective_stop=self._stop,
@@ -263,10 +265,11 @@ class SimulatedChimera(RobotBackend):
             if not math.isfinite(sum(qd_list) + v + w):  # NaN/inf anywhere poisons the sum
                 self._raise_stop("non-finite velocity command")
             else:
-                ratios = [abs(x) / m for x, m in zip(qd_list, self._qd_max_list, strict=True)]
-                worst = max(ratios)
-                if worst > 1.0:
-                    k = 5 - ratios[::-1].index(worst)  # the last of equal ratios, like max((r, i))
+                # |q̇_i| / q̇_max,i with map (fewer interpreter steps than a comprehension).
+                worst = max(map(truediv, map(abs, qd_list), self._qd_max_list))
+                if worst > 1.0:  # rare: which joint (the last of equal ratios, like max((r, i)))
+                    ratios = [abs(x) / m for x, m in zip(qd_list, self._qd_max_list, strict=True)]
+                    k = 5 - ratios[::-1].index(worst)
                     self._raise_stop(
                         f"joint {k + 1} speed {abs(qd_list[k]):.2f} rad/s over its limit "
                         f"{self._qd_max_list[k]:.2f} rad/s"
@@ -294,7 +297,7 @@ class SimulatedChimera(RobotBackend):
     def stop(self) -> None:
         """Operator stop: arm and base at rest now; the next command moves them again."""
         self._qd = np.zeros(6)
-        self._base_twist = np.zeros(2)
+        self._base_twist_base = (0.0, 0.0)
 
     def reset_protective_stop(self) -> None:
         self._stop = False
@@ -321,7 +324,7 @@ class SimulatedChimera(RobotBackend):
         self._q_list = [q + qd * dt for q, qd in zip(self._q_list, qd_list, strict=True)]
         self._q = np.array(self._q_list)
         v, w = applied.base_v_m_s, applied.base_omega_rad_s
-        x, y, th = self._base.tolist()
+        x, y, th = self._base_pose_world
         if abs(w) > 1e-9:
             th1 = th + w * dt
             x += v / w * (math.sin(th1) - math.sin(th))
@@ -330,8 +333,8 @@ class SimulatedChimera(RobotBackend):
             th1 = th + w * dt
             x += v * dt * math.cos(th + 0.5 * w * dt)
             y += v * dt * math.sin(th + 0.5 * w * dt)
-        self._base = np.array([x, y, th1])
-        self._base_twist = np.array([v, w])
+        self._base_pose_world = (x, y, th1)
+        self._base_twist_base = (v, w)
         self._t_ns += self._dt_ns
         # Singularity watch: stop when a measure falls below its threshold while approaching.
         metrics = self._singularity_metrics()
@@ -346,7 +349,7 @@ class SimulatedChimera(RobotBackend):
                     if now < lim and now < before:
                         self._raise_stop(f"singularity: {name} = {now:.4f} below {lim}")
                         self._qd = np.zeros(6)
-                        self._base_twist = np.zeros(2)
+                        self._base_twist_base = (0.0, 0.0)
                         break
         self._metrics = metrics
         self._sample_sensor()
@@ -363,16 +366,17 @@ class SimulatedChimera(RobotBackend):
         f_B = R_WBᵀ f_W,  τ_B = R_WBᵀ τ_W (about the EE)
         f_S = R_BSᵀ f_B,  τ_S = R_BSᵀ (τ_B + (p_E − p_S) × f_B)
         """
-        pin.framesForwardKinematics(self._model, self._data, self._q)
-        oMf = self._data.oMf
-        # `.homogeneous` is one accessor call per frame; its rows as floats.
-        (r00, r01, r02, ex), (r10, r11, r12, ey), (r20, r21, r22, ez), _ = oMf[
-            self._tcp_id
-        ].homogeneous.tolist()
-        (s00, s01, s02, sx), (s10, s11, s12, sy), (s20, s21, s22, sz), _ = oMf[
-            self._sensor_id
-        ].homogeneous.tolist()
-        x_b, y_b, th = self._base.tolist()
+        model, data = self._model, self._data
+        pin.forwardKinematics(model, data, self._q)
+        # The two frames only (the products of framesForwardKinematics, without indexing
+        # data.oMf); `.homogeneous` is one accessor call per frame; its rows as floats.
+        (r00, r01, r02, ex), (r10, r11, r12, ey), (r20, r21, r22, ez), _ = pin.updateFramePlacement(
+            model, data, self._tcp_id
+        ).homogeneous.tolist()
+        (s00, s01, s02, sx), (s10, s11, s12, sy), (s20, s21, s22, sz), _ = pin.updateFramePlacement(
+            model, data, self._sensor_id
+        ).homogeneous.tolist()
+        x_b, y_b, th = self._base_pose_world
         c, s = math.cos(th), math.sin(th)
         self._p_tcp_world = np.array([x_b + c * ex - s * ey, y_b + s * ex + c * ey, ez])
         self._R_world_tcp = np.array(  # R_WB · R_BE, R_WB a rotation about z by θ (flat: faster)
@@ -383,7 +387,7 @@ class SimulatedChimera(RobotBackend):
             ]
         ).reshape(3, 3)
         w_world = np.asarray(
-            self.operator.wrench_world(self.t_s, self._p_tcp_world, self._R_world_tcp),
+            self.operator.wrench_world(self._t_ns * 1e-9, self._p_tcp_world, self._R_world_tcp),
             dtype=float,
         )
         wx, wy, wz, tx, ty, tz = w_world.reshape(6).tolist()

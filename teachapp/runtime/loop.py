@@ -73,15 +73,18 @@ if TYPE_CHECKING:  # the safety package may not exist yet; only its API is used
 
 Array = NDArray[np.float64]
 
+
+def _floats(values: Array, n: int) -> list[float]:
+    """``values`` (shape (n,)) as a list of n floats; ValueError for any other shape."""
+    out: list[float] = np.asarray(values, dtype=float).reshape(n).tolist()
+    return out
+
+
 ENABLE_EVENT_KIND = "enable_input"
 """Event kind of a change of the enabling input (held / released)."""
 MAX_PART_MASS_KG = 50.0  # [kg] the largest part mass :meth:`ControlLoop.set_part_mass` accepts
 
-_GUARDS = (
-    ("elbow", "elbow_guard_active"),
-    ("wrist", "wrist_guard_active"),
-    ("shoulder", "shoulder_guard_active"),
-)
+_GUARDS = ("elbow", "wrist", "shoulder")  # the order of StepDiagnostics' *_guard_active flags
 
 
 class ControlLoop:
@@ -112,7 +115,7 @@ class ControlLoop:
         self._last_state: RobotState | None = None
         self._last_tick: TickRecord | None = None
         self._prev_mode: str | None = None
-        self._prev_guards = {"elbow": False, "wrist": False, "shoulder": False}
+        self._prev_guards = (False, False, False)  # elbow, wrist, shoulder guard active
         self._prev_stop = False
         self._prev_enable: bool | None = None
         self._prev_reason = ""
@@ -308,24 +311,33 @@ class ControlLoop:
         applied: RobotCommand,
         fault: str,
     ) -> TickRecord:
-        base_pose = np.array(state.base_pose_world, dtype=float)  # a backend may reuse buffers
-        x, y, th = base_pose.tolist()
+        # The loop's own seven vectors are copies (a backend may reuse its buffers), made as one
+        # fresh array of floats and handed out as its slices: one allocation instead of seven.
+        x, y, th = _floats(state.base_pose_world, 3)
         c, s = math.cos(th), math.sin(th)
         ex, ey, ez = kin.p_ee_base_m.tolist()
-        p_world = np.array([x + c * ex - s * ey, y + s * ex + c * ey, ez])
         # q_world = q_z(θ) ⊗ q_base_ee, quaternion (x, y, z, w).
-        quat_xyzw = np.array(
-            quat_xyzw_turned_about_z(th, quat_xyzw_from_matrix(kin.R_base_ee.tolist()))
+        quat_xyzw = quat_xyzw_turned_about_z(th, quat_xyzw_from_matrix(kin.R_base_ee.tolist()))
+        v = np.array(
+            [
+                *_floats(state.q_rad, 6),  # [0:6]
+                *_floats(applied.qd_rad_s, 6),  # [6:12]
+                *_floats(qd_cmd, 6),  # [12:18]
+                *(x, y, th),  # [18:21]
+                *(float(applied.base_v_m_s), float(applied.base_omega_rad_s)),  # [21:23]
+                *(x + c * ex - s * ey, y + s * ex + c * ey, ez),  # [23:26] TCP in Σ_W
+                *quat_xyzw,  # [26:30]
+            ]
         )
         return TickRecord(
             t_ns=state.t_ns,
-            q_rad=np.array(state.q_rad, dtype=float),  # copies: a backend may reuse buffers
-            qd_rad_s=np.array(applied.qd_rad_s, dtype=float),
-            qd_cmd_rad_s=np.array(qd_cmd, dtype=float),
-            base_pose_world=base_pose,
-            base_twist_base=np.array([applied.base_v_m_s, applied.base_omega_rad_s]),
-            tcp_position_world_m=p_world,
-            tcp_quat_world_xyzw=quat_xyzw,
+            q_rad=v[0:6],
+            qd_rad_s=v[6:12],
+            qd_cmd_rad_s=v[12:18],
+            base_pose_world=v[18:21],
+            base_twist_base=v[21:23],
+            tcp_position_world_m=v[23:26],
+            tcp_quat_world_xyzw=v[26:30],
             wrench_ext_base=diag.wrench_ext_base,
             wrench_feedback_base=diag.wrench_feedback_base,
             wrench_spring_base=diag.wrench_spring_base,
@@ -351,6 +363,7 @@ class ControlLoop:
         )
 
     def _events(self, state: RobotState, diag: StepDiagnostics) -> None:
+        guards = (diag.elbow_guard_active, diag.wrist_guard_active, diag.shoulder_guard_active)
         if diag.mode != self._prev_mode:
             before = self._prev_mode or "start"
             self._emit(
@@ -360,9 +373,10 @@ class ControlLoop:
                 t_ns=state.t_ns,
             )
             self._prev_mode = diag.mode
-        for name, attr in _GUARDS:
-            active = bool(getattr(diag, attr))
-            if active != self._prev_guards[name]:
+        if guards != self._prev_guards:  # rare: a guard engaged or released
+            for name, active, before in zip(_GUARDS, guards, self._prev_guards, strict=True):
+                if active == before:
+                    continue
                 verb = "engaged" if active else "released"
                 if name == "shoulder":
                     where = f"S = {diag.shoulder_m:.3f} m"
@@ -372,7 +386,7 @@ class ControlLoop:
                 self._emit(
                     EventLevel.INFO, "guard", f"{name} guard {verb} ({where})", t_ns=state.t_ns
                 )
-                self._prev_guards[name] = active
+            self._prev_guards = guards
         if state.enable_held != self._prev_enable and state.enable_held is not None:
             if state.enable_held:
                 text = "enabling input held: hand guiding moves the robot"
