@@ -244,7 +244,7 @@ def controller_step(
     else:
         det_j = float(np.linalg.det(jac))
 
-    command = RobotCommand(qd_rad_s=qd, base_v_m_s=base_v, base_omega_rad_s=base_w)
+    command = RobotCommand(qd, base_v, base_w)  # q̇ [rad/s], v [m/s], ω [rad/s]
     # One allocation for w_ext and the five feedback wrenches (rows are independent views); a
     # flat list converts faster than nested ones.
     wrenches = np.array(
@@ -257,30 +257,31 @@ def controller_step(
             *(fbx, fby, fbz, w5[3], w5[4], w5[5]),
         ]
     ).reshape(6, 6)
+    # Positional (a call with keywords builds a dict of them first): the field order.
     diag = StepDiagnostics(
-        mode=mode,
-        r_m=r_m,
-        beta_rad=beta,
-        f_radial_n=f_r,
-        f_mir_n=f_mir,
-        tau_mir_nm=tau_mir,
-        wrench_ext_base=wrenches[0],
-        wrench_spring_base=wrenches[1],
-        wrench_elbow_base=wrenches[2],
-        wrench_wrist_base=wrenches[3],
-        wrench_shoulder_base=wrenches[4],
-        wrench_feedback_base=wrenches[5],
-        twist_ee_base=twist,
-        elbow_guard_active=elbow_on,
-        wrist_guard_active=wrist_on,
-        shoulder_guard_active=shoulder_on,
-        tau_wrist_nm=tau5,
-        qd5_wrist_rad_s=w5[6],
-        elbow=abs(s3),
-        wrist=abs(s5),
-        shoulder_m=shoulder,
-        det_j=det_j,
-        jacobian_singular=singular,
+        mode,  # mode
+        r_m,  # r_m
+        beta,  # beta_rad
+        f_r,  # f_radial_n
+        f_mir,  # f_mir_n
+        tau_mir,  # tau_mir_nm
+        wrenches[0],  # wrench_ext_base
+        wrenches[1],  # wrench_spring_base
+        wrenches[2],  # wrench_elbow_base
+        wrenches[3],  # wrench_wrist_base
+        wrenches[4],  # wrench_shoulder_base
+        wrenches[5],  # wrench_feedback_base
+        twist,  # twist_ee_base
+        elbow_on,  # elbow_guard_active
+        wrist_on,  # wrist_guard_active
+        shoulder_on,  # shoulder_guard_active
+        tau5,  # tau_wrist_nm
+        w5[6],  # qd5_wrist_rad_s
+        abs(s3),  # elbow
+        abs(s5),  # wrist
+        shoulder,  # shoulder_m
+        det_j,  # det_j
+        singular,  # jacobian_singular
     )
     return command, diag
 

@@ -257,18 +257,19 @@ class ArmKinematics:
         H_sensor = pin.updateFramePlacement(model, data, self.sensor_id).homogeneous
         p_ee = H_tcp[:3, 3]
         q2, q3, q4, q5 = float(q_rad[1]), float(q_rad[2]), float(q_rad[3]), float(q_rad[4])
+        # Positional (a call with keywords builds a dict of them first): the field order.
         return ArmState(
-            q_rad=np.array(q_rad, dtype=float),
-            p_ee_base_m=p_ee,
-            R_base_ee=H_tcp[:3, :3],
-            p_ee_arm_m=p_ee - self.o_m_base_m,
-            R_base_sensor=H_sensor[:3, :3],
-            p_sensor_base_m=H_sensor[:3, 3],
-            jac_ee_base=jac,
-            p56_base_m=pin.updateFramePlacement(model, data, self.p56_id).homogeneous[:3, 3],
-            elbow=abs(math.sin(q3)),
-            wrist=abs(math.sin(q5)),
-            shoulder_m=shoulder_metric_of_m(self._a2, self._a3, self._d5, q2, q3, q4),
+            np.array(q_rad, dtype=float),  # q_rad
+            p_ee,  # p_ee_base_m
+            H_tcp[:3, :3],  # R_base_ee
+            p_ee - self.o_m_base_m,  # p_ee_arm_m
+            H_sensor[:3, :3],  # R_base_sensor
+            H_sensor[:3, 3],  # p_sensor_base_m
+            jac,  # jac_ee_base
+            pin.updateFramePlacement(model, data, self.p56_id).homogeneous[:3, 3],  # p56_base_m
+            abs(math.sin(q3)),  # elbow
+            abs(math.sin(q5)),  # wrist
+            shoulder_metric_of_m(self._a2, self._a3, self._d5, q2, q3, q4),  # shoulder_m
         )
 
     def update_full(self, q_rad: Array) -> tuple[ArmState, SingularityMeasures]:

@@ -215,16 +215,17 @@ class SimulatedChimera(RobotBackend):
 
     def read_state(self) -> RobotState:
         self._require_connected()
+        # Positional (a call with keywords builds a dict of them first): the field order.
         return RobotState(
-            t_ns=self._t_ns,
-            q_rad=self._q.copy(),
-            qd_rad_s=self._qd.copy(),
-            base_pose_world=np.array(self._base_pose_world),
-            base_twist_base=np.array(self._base_twist_base),
-            wrench_sensor=self._wrench_sensor.copy(),
-            wrench_seq=self._seq,
-            protective_stop=self._stop,
-            stop_reason=self._stop_reason,
+            self._t_ns,  # t_ns
+            self._q.copy(),  # q_rad
+            self._qd.copy(),  # qd_rad_s
+            np.array(self._base_pose_world),  # base_pose_world
+            np.array(self._base_twist_base),  # base_twist_base
+            self._wrench_sensor.copy(),  # wrench_sensor
+            self._seq,  # wrench_seq
+            self._stop,  # protective_stop
+            self._stop_reason,  # stop_reason
             gripper_closed=self._gripper_closed,
         )
 
@@ -290,7 +291,7 @@ class SimulatedChimera(RobotBackend):
             cfg = self.config
             v = min(max(v, -cfg.base_v_max_m_s), cfg.base_v_max_m_s)
             w = min(max(w, -cfg.base_omega_max_rad_s), cfg.base_omega_max_rad_s)
-            applied = RobotCommand(qd_rad_s=np.array(qd_list), base_v_m_s=v, base_omega_rad_s=w)
+            applied = RobotCommand(np.array(qd_list), v, w)  # q̇ [rad/s], v [m/s], ω [rad/s]
         self._integrate(applied, qd_list)
         return applied
 

@@ -329,37 +329,38 @@ class ControlLoop:
                 *quat_xyzw,  # [26:30]
             ]
         )
+        # Positional (a call with keywords builds a dict of them first): the field order.
         return TickRecord(
-            t_ns=state.t_ns,
-            q_rad=v[0:6],
-            qd_rad_s=v[6:12],
-            qd_cmd_rad_s=v[12:18],
-            base_pose_world=v[18:21],
-            base_twist_base=v[21:23],
-            tcp_position_world_m=v[23:26],
-            tcp_quat_world_xyzw=v[26:30],
-            wrench_ext_base=diag.wrench_ext_base,
-            wrench_feedback_base=diag.wrench_feedback_base,
-            wrench_spring_base=diag.wrench_spring_base,
-            wrench_elbow_base=diag.wrench_elbow_base,
-            wrench_wrist_base=diag.wrench_wrist_base,
-            wrench_shoulder_base=diag.wrench_shoulder_base,
-            mode=diag.mode,
-            r_m=diag.r_m,
-            beta_rad=diag.beta_rad,
-            f_radial_n=diag.f_radial_n,
-            f_mir_n=diag.f_mir_n,
-            tau_mir_nm=diag.tau_mir_nm,
-            elbow_guard_active=diag.elbow_guard_active,
-            wrist_guard_active=diag.wrist_guard_active,
-            shoulder_guard_active=diag.shoulder_guard_active,
-            elbow=diag.elbow,
-            wrist=diag.wrist,
-            shoulder_m=diag.shoulder_m,
-            det_j=diag.det_j,
-            protective_stop=state.protective_stop,
-            fault=fault,
-            gripper_closed=bool(state.gripper_closed),
+            state.t_ns,  # t_ns
+            v[0:6],  # q_rad
+            v[6:12],  # qd_rad_s
+            v[12:18],  # qd_cmd_rad_s
+            v[18:21],  # base_pose_world
+            v[21:23],  # base_twist_base
+            v[23:26],  # tcp_position_world_m
+            v[26:30],  # tcp_quat_world_xyzw
+            diag.wrench_ext_base,  # wrench_ext_base
+            diag.wrench_feedback_base,  # wrench_feedback_base
+            diag.wrench_spring_base,  # wrench_spring_base
+            diag.wrench_elbow_base,  # wrench_elbow_base
+            diag.wrench_wrist_base,  # wrench_wrist_base
+            diag.wrench_shoulder_base,  # wrench_shoulder_base
+            diag.mode,  # mode
+            diag.r_m,  # r_m
+            diag.beta_rad,  # beta_rad
+            diag.f_radial_n,  # f_radial_n
+            diag.f_mir_n,  # f_mir_n
+            diag.tau_mir_nm,  # tau_mir_nm
+            diag.elbow_guard_active,  # elbow_guard_active
+            diag.wrist_guard_active,  # wrist_guard_active
+            diag.shoulder_guard_active,  # shoulder_guard_active
+            diag.elbow,  # elbow
+            diag.wrist,  # wrist
+            diag.shoulder_m,  # shoulder_m
+            diag.det_j,  # det_j
+            state.protective_stop,  # protective_stop
+            fault,  # fault
+            bool(state.gripper_closed),  # gripper_closed
         )
 
     def _events(self, state: RobotState, diag: StepDiagnostics) -> None:
