@@ -281,16 +281,18 @@ class SimulatedChimera(RobotBackend):
         else:
             dt = self._dt_s
             # Joint position limits: never pass a limit.
-            q = self._q_list
+            q, q_min, q_max = self._q_list, self._q_min_list, self._q_max_list
             for i in range(6):
                 q_next = q[i] + qd_list[i] * dt
-                if q_next > self._q_max_list[i]:
-                    qd_list[i] = (self._q_max_list[i] - q[i]) / dt
-                elif q_next < self._q_min_list[i]:
-                    qd_list[i] = (self._q_min_list[i] - q[i]) / dt
-            cfg = self.config
-            v = min(max(v, -cfg.base_v_max_m_s), cfg.base_v_max_m_s)
-            w = min(max(w, -cfg.base_omega_max_rad_s), cfg.base_omega_max_rad_s)
+                if q_next > q_max[i]:
+                    qd_list[i] = (q_max[i] - q[i]) / dt
+                elif q_next < q_min[i]:
+                    qd_list[i] = (q_min[i] - q[i]) / dt
+            # Clamp v and ω to their limits (conditionals: the same values as min(max(·)), NaN
+            # cannot reach here, without four calls).
+            v_max, w_max = self.config.base_v_max_m_s, self.config.base_omega_max_rad_s
+            v = v_max if v > v_max else -v_max if v < -v_max else v
+            w = w_max if w > w_max else -w_max if w < -w_max else w
             applied = RobotCommand(np.array(qd_list), v, w)  # q̇ [rad/s], v [m/s], ω [rad/s]
         self._integrate(applied, qd_list)
         return applied
