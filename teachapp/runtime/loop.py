@@ -320,9 +320,9 @@ class ControlLoop:
         quat_xyzw = quat_xyzw_turned_about_z(th, quat_xyzw_from_matrix(kin.R_base_ee.tolist()))
         v = np.array(
             [
-                *_floats(state.q_rad, 6),  # [0:6]
+                *kin.q_rad.tolist(),  # [0:6] the kinematics' own copy of state.q_rad
                 *_floats(applied.qd_rad_s, 6),  # [6:12]
-                *_floats(qd_cmd, 6),  # [12:18]
+                *qd_cmd.tolist(),  # [12:18] the controller's (6,) array
                 *(x, y, th),  # [18:21]
                 *(float(applied.base_v_m_s), float(applied.base_omega_rad_s)),  # [21:23]
                 *(x + c * ex - s * ey, y + s * ex + c * ey, ez),  # [23:26] TCP in Σ_W
