@@ -375,8 +375,8 @@ class ControlLoop:
             )
             self._prev_mode = diag.mode
         if guards != self._prev_guards:  # rare: a guard engaged or released
-            for name, active, before in zip(_GUARDS, guards, self._prev_guards, strict=True):
-                if active == before:
+            for name, active, was_active in zip(_GUARDS, guards, self._prev_guards, strict=True):
+                if active == was_active:
                     continue
                 verb = "engaged" if active else "released"
                 if name == "shoulder":
