@@ -246,17 +246,17 @@ def controller_step(
 
     command = RobotCommand(qd, base_v, base_w)  # q̇ [rad/s], v [m/s], ω [rad/s]
     # One allocation for w_ext and the five feedback wrenches (rows are independent views); a
-    # flat list converts faster than nested ones.
-    wrenches = np.array(
-        [
-            *w_ext,
-            *(fsx, fsy, 0.0, 0.0, 0.0, 0.0),
-            *(fex, fey, fez, 0.0, 0.0, 0.0),
-            *w5[:6],
-            *(fhx, fhy, fhz, 0.0, 0.0, 0.0),
-            *(fbx, fby, fbz, w5[3], w5[4], w5[5]),
-        ]
-    ).reshape(6, 6)
+    # flat list converts faster than nested ones, and np.fromiter of floats faster than
+    # np.array (no dtype discovery per element).
+    flat = [
+        *w_ext,
+        *(fsx, fsy, 0.0, 0.0, 0.0, 0.0),
+        *(fex, fey, fez, 0.0, 0.0, 0.0),
+        *w5[:6],
+        *(fhx, fhy, fhz, 0.0, 0.0, 0.0),
+        *(fbx, fby, fbz, w5[3], w5[4], w5[5]),
+    ]
+    wrenches = np.fromiter(flat, float, len(flat)).reshape(6, 6)
     # Positional (a call with keywords builds a dict of them first): the field order.
     diag = StepDiagnostics(
         mode,  # mode

@@ -318,17 +318,16 @@ class ControlLoop:
         ex, ey, ez = kin.p_ee_base_m.tolist()
         # q_world = q_z(θ) ⊗ q_base_ee, quaternion (x, y, z, w).
         quat_xyzw = quat_xyzw_turned_about_z(th, quat_xyzw_from_matrix(kin.R_base_ee.tolist()))
-        v = np.array(
-            [
-                *kin.q_rad.tolist(),  # [0:6] the kinematics' own copy of state.q_rad
-                *_floats(applied.qd_rad_s, 6),  # [6:12]
-                *qd_cmd.tolist(),  # [12:18] the controller's (6,) array
-                *(x, y, th),  # [18:21]
-                *(float(applied.base_v_m_s), float(applied.base_omega_rad_s)),  # [21:23]
-                *(x + c * ex - s * ey, y + s * ex + c * ey, ez),  # [23:26] TCP in Σ_W
-                *quat_xyzw,  # [26:30]
-            ]
-        )
+        values = [
+            *kin.q_rad.tolist(),  # [0:6] the kinematics' own copy of state.q_rad
+            *_floats(applied.qd_rad_s, 6),  # [6:12]
+            *qd_cmd.tolist(),  # [12:18] the controller's (6,) array
+            *(x, y, th),  # [18:21]
+            *(float(applied.base_v_m_s), float(applied.base_omega_rad_s)),  # [21:23]
+            *(x + c * ex - s * ey, y + s * ex + c * ey, ez),  # [23:26] TCP in Σ_W
+            *quat_xyzw,  # [26:30]
+        ]
+        v = np.fromiter(values, float, len(values))  # floats: no dtype discovery per element
         # Positional (a call with keywords builds a dict of them first): the field order.
         return TickRecord(
             state.t_ns,  # t_ns
