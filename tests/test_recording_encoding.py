@@ -130,10 +130,8 @@ def test_tick_encoder_writes_the_bytes_of_the_field_by_field_encoders(tick: Tick
     the plain encoders' for any tick (NaN, ±inf, any mode); /tf has the same layout, frames,
     stamps and translations, and quaternions within 1e-15 (a different rounding order)."""
     encoder = TickEncoder(NAMES, FRAMES.arm_edges)
-    if (
-        not np.isfinite([*tick.q_rad, tick.base_pose_world[2]]).all()
-        and not np.isnan([*tick.q_rad, tick.base_pose_world[2]]).any()
-    ):  # sin(±inf): both refuse the tick (the recorder skips and reports it)
+    if np.isinf([*tick.q_rad, tick.base_pose_world[2]]).any():
+        # sin(±inf), also beside a NaN: both refuse the tick (the recorder skips and reports it)
         with pytest.raises(ValueError):
             _plain(int(tick.t_ns), tick)
         with pytest.raises(ValueError):

@@ -1,7 +1,8 @@
 """Start the UR controller emulator in its own process on a loopback address of its own.
 
 UR's ports are fixed, so each emulator gets its own address 127.A.B.1, with A from this
-process's id and B counting up: tests of one run, and concurrent runs, never share one.
+process's id and, under pytest-xdist, its worker number (two workers of one run never share an
+A), and B counting up: tests of one run, and concurrent runs, never share one.
 """
 
 from __future__ import annotations
@@ -25,7 +26,10 @@ _counter = itertools.count(1)
 def next_host() -> str:
     """A loopback address no other emulator of this process uses."""
     n = next(_counter)
-    return f"127.{20 + os.getpid() % 200}.{n % 250 + 1}.1"
+    worker = int(os.environ.get("PYTEST_XDIST_WORKER", "gw0").removeprefix("gw"))
+    workers = max(1, int(os.environ.get("PYTEST_XDIST_WORKER_COUNT", "1")))
+    a = 20 + worker + workers * (os.getpid() % (200 // workers))
+    return f"127.{a}.{n % 250 + 1}.1"
 
 
 class Emulator:
