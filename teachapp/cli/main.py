@@ -28,6 +28,7 @@ import typer
 
 from teachapp import __version__
 from teachapp.cli.boundary import one_line, os_error_line
+from teachapp.cli.startup import pause_collector, resume_collector
 from teachapp.errors import TeachappError
 
 COMMANDS: dict[str, str] = {
@@ -50,6 +51,10 @@ COMMANDS: dict[str, str] = {
     "emulator": "emulator_cmd",
 }
 """Command name → the module of ``teachapp.cli`` that registers it (in ``--help`` order)."""
+
+PAUSES_COLLECTOR: frozenset[str] = frozenset({"simulate"})
+"""Commands that start with the garbage collector paused (:mod:`teachapp.cli.startup`) when they
+are the process's own command line; each calls ``startup_done()`` before its long work."""
 
 
 def _version(value: bool) -> None:
@@ -85,12 +90,18 @@ def build_app(modules: list[str] | None = None) -> typer.Typer:
     return app
 
 
-def _modules_for(argv: list[str]) -> list[str] | None:
-    """The one module the command of ``argv`` needs, or None (all) for help and unknowns."""
+def _command_of(argv: list[str]) -> str | None:
+    """The command ``argv`` runs, or None for help, a version request and unknowns."""
     words = [a for a in argv if not a.startswith("-")]
     if not words or words[0] not in COMMANDS or "--help" in argv[: argv.index(words[0])]:
         return None
-    return [COMMANDS[words[0]]]
+    return words[0]
+
+
+def _modules_for(argv: list[str]) -> list[str] | None:
+    """The one module the command of ``argv`` needs, or None (all) for help and unknowns."""
+    command = _command_of(argv)
+    return None if command is None else [COMMANDS[command]]
 
 
 def fail(message: str) -> None:
@@ -100,12 +111,27 @@ def fail(message: str) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the console script; returns the exit code."""
+    """Entry point of the console script; returns the exit code.
+
+    Without ``argv`` (the process's own command line) a command of :data:`PAUSES_COLLECTOR`
+    builds everything with the garbage collector paused (:mod:`teachapp.cli.startup`); with
+    ``argv`` (a caller's process, a test) the collector stays as the caller has it.
+    """
     args = sys.argv[1:] if argv is None else list(argv)
     # teachapp uses no pydantic plugin: skip pydantic's scan of every installed package's entry
     # points at the first model class (≈ 30 ms of CPU per start). A user's own setting wins;
     # an empty PYDANTIC_DISABLE_PLUGINS loads their plugins again.
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
+    if argv is None and _command_of(args) in PAUSES_COLLECTOR:
+        pause_collector()
+    try:
+        return _run(args)
+    finally:
+        resume_collector()
+
+
+def _run(args: list[str]) -> int:
+    """Build the app for ``args``, run it, and map what it raised to the exit code."""
     try:
         app = build_app(_modules_for(args))
         # Without standalone mode click returns a command's typer.Exit code instead of raising.

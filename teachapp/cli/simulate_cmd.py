@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 
 import typer
 
+from teachapp.cli.startup import startup_done
 from teachapp.errors import InvalidInputError
 from teachapp.kinematics.arm_models import DEFAULT_MODEL, MODEL_NAMES
 
@@ -109,6 +110,7 @@ def register(app: typer.Typer) -> None:
             sys.stderr.write(f"\r  t = {t_s:5.1f} / {duration_s:.1f} s")
             sys.stderr.flush()
 
+        startup_done()  # the run collects garbage again (teachapp.cli.startup)
         try:
             result = run_scenario(
                 scenario,
