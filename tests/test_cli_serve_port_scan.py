@@ -19,7 +19,7 @@ import time
 import urllib.request
 from pathlib import Path
 
-from teachapp.cli.boundary import HANDSHAKE_LOGGER, HandshakeNoiseFilter
+from teachapp.cli.handshake_noise import HANDSHAKE_LOGGER, HandshakeNoiseFilter
 
 
 def _record(exc: BaseException | None, msg: str = "opening handshake failed") -> logging.LogRecord:

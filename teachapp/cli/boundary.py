@@ -12,13 +12,13 @@ expected, a full disk, an I/O error on a special file) by the path and the syste
 path is shortened to its two ends, so that a 5 000-character name still gives one short line.
 
 A server command also keeps the websockets server's tracebacks of connections that never sent a
-request (a port scan) out of the operator's terminal (:func:`quiet_handshake_failures`).
+request (a port scan) out of the operator's terminal
+(:func:`teachapp.cli.handshake_noise.quiet_handshake_failures`).
 """
 
 from __future__ import annotations
 
 import errno
-import logging
 import os
 
 _PATH_CHARS = 100
@@ -56,47 +56,3 @@ def one_line(text: str) -> str:
     """``text`` with its white space (newlines included) folded into single spaces, and each
     word longer than :data:`_PATH_CHARS` characters (a name a user pasted) cut in the middle."""
     return " ".join(short_path(word) for word in text.split())
-
-
-HANDSHAKE_LOGGER = "websockets.server"
-"""The logger of the websockets server under viser (``serve`` and the browser ``replay``)."""
-
-
-class HandshakeNoiseFilter(logging.Filter):
-    """Keeps a failed websocket opening handshake out of the operator's terminal as a
-    traceback.
-
-    A connection closed before it sent a request (a port scan, a load balancer's health
-    check) is dropped; any other failed handshake (bytes that are not HTTP) becomes one line.
-    Every other record of the logger passes unchanged.
-    """
-
-    def filter(self, record: logging.LogRecord) -> bool:
-        if record.getMessage() != "opening handshake failed":
-            return True
-        exc = record.exc_info[1] if record.exc_info else None
-        if _caused_by(exc, (EOFError, ConnectionError)):
-            return False
-        record.msg = f"websocket: opening handshake failed: {one_line(str(exc) or repr(exc))}"
-        record.args = ()
-        record.exc_info = None
-        record.exc_text = None
-        return True
-
-
-def _caused_by(exc: BaseException | None, kinds: tuple[type[BaseException], ...]) -> bool:
-    """``exc`` or an exception in its cause/context chain is one of ``kinds``."""
-    seen: set[int] = set()
-    while exc is not None and id(exc) not in seen:
-        if isinstance(exc, kinds):
-            return True
-        seen.add(id(exc))
-        exc = exc.__cause__ or exc.__context__
-    return False
-
-
-def quiet_handshake_failures() -> None:
-    """Install :class:`HandshakeNoiseFilter` on the websockets server logger (once)."""
-    logger = logging.getLogger(HANDSHAKE_LOGGER)
-    if not any(isinstance(f, HandshakeNoiseFilter) for f in logger.filters):
-        logger.addFilter(HandshakeNoiseFilter())

@@ -352,7 +352,7 @@ def register(app: typer.Typer) -> None:
                     f"the browser replay is not available in this installation ({exc}); "
                     "use --execute to run the waypoints on the simulator"
                 ) from None
-            from teachapp.cli.boundary import quiet_handshake_failures
+            from teachapp.cli.handshake_noise import quiet_handshake_failures
 
             quiet_handshake_failures()
             serve_replay(file, host=host, port=port)

@@ -98,7 +98,7 @@ def register(app: typer.Typer) -> None:
 
         Example: teachapp serve --port 8080 --recordings recordings/
         """
-        from teachapp.cli.boundary import quiet_handshake_failures
+        from teachapp.cli.handshake_noise import quiet_handshake_failures
         from teachapp.webapp.serve import serve as run
 
         quiet_handshake_failures()  # a port scan is no traceback in the operator's terminal

@@ -29,9 +29,7 @@ floats built once from the validated parameters.
 
 from __future__ import annotations
 
-import json
 import math
-import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -207,6 +205,9 @@ def load_params(path: Path) -> ControllerParams:
 
     Raises :class:`teachapp.errors.InvalidInputError` with the file, the field and what is valid.
     """
+    import json  # the parsers load with a parameter file only, not with every start
+    import tomllib
+
     try:
         text = Path(path).read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:

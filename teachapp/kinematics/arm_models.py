@@ -15,9 +15,7 @@ a1 = a4 = a5 = a6 = 0, d2 = d3 = 0): the closed-form singularity analysis depend
 
 from __future__ import annotations
 
-import json
 import math
-import tomllib
 from pathlib import Path
 from typing import Annotated
 
@@ -192,6 +190,9 @@ def load_arm_model(path: Path) -> ArmModel:
 
     Raises :class:`~teachapp.errors.ModelError` naming the file, the field and what is valid.
     """
+    import json  # the parsers load with a model file only, not with every start
+    import tomllib
+
     try:
         text = path.read_text(encoding="utf-8")
     except (OSError, UnicodeDecodeError) as exc:
