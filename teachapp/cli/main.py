@@ -23,13 +23,15 @@ from __future__ import annotations
 import importlib
 import os
 import sys
-
-import typer
+from typing import TYPE_CHECKING
 
 from teachapp import __version__
 from teachapp.cli.boundary import one_line, os_error_line
 from teachapp.cli.startup import pause_collector, resume_collector
 from teachapp.errors import TeachappError
+
+if TYPE_CHECKING:  # typer loads in build_app: after main() has paused the collector
+    import typer
 
 COMMANDS: dict[str, str] = {
     "singularity": "kinematics_cmd",
@@ -57,22 +59,22 @@ PAUSES_COLLECTOR: frozenset[str] = frozenset({"simulate"})
 are the process's own command line; each calls ``startup_done()`` before its long work."""
 
 
-def _version(value: bool) -> None:
-    if value:
-        typer.echo(f"teachapp {__version__}")
-        raise typer.Exit()
-
-
-def _root(
-    version: bool = typer.Option(
-        False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
-    ),
-) -> None:
-    """Teach a mobile manipulator by hand guidance."""
-
-
 def build_app(modules: list[str] | None = None) -> typer.Typer:
     """The ``teachapp`` Typer app with the commands of ``modules`` (all by default)."""
+    import typer
+
+    def _version(value: bool) -> None:
+        if value:
+            typer.echo(f"teachapp {__version__}")
+            raise typer.Exit()
+
+    def _root(
+        version: bool = typer.Option(
+            False, "--version", callback=_version, is_eager=True, help="Print the version and exit."
+        ),
+    ) -> None:
+        """Teach a mobile manipulator by hand guidance."""
+
     app = typer.Typer(
         name="teachapp",
         help=(
@@ -132,6 +134,8 @@ def main(argv: list[str] | None = None) -> int:
 
 def _run(args: list[str]) -> int:
     """Build the app for ``args``, run it, and map what it raised to the exit code."""
+    import typer
+
     try:
         app = build_app(_modules_for(args))
         # Without standalone mode click returns a command's typer.Exit code instead of raising.
