@@ -22,7 +22,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 from functools import cache
-from importlib import resources
+from pathlib import Path
 
 from teachapp.errors import RecordingError
 from teachapp.recording.ros_msgdefs import STANDARD_MSGDEFS
@@ -35,6 +35,9 @@ _PRIMITIVES = frozenset(
     "bool byte char float32 float64 int8 uint8 int16 uint16 int32 uint32 int64 uint64 "
     "string wstring".split()
 )
+_OUR_MSG_DIR = Path(__file__).with_name("msg")
+"""Where the ``.msg`` files of our types are (package data, installed beside this module; read
+by path: ``importlib.resources`` adds ≈ 2 ms of imports and look-ups to a recording's start)."""
 _ARRAY_SUFFIX = re.compile(r"\[[^\]]*\]$")
 _BOUNDED_STRING = re.compile(r"^w?string<=\d+$")
 
@@ -46,8 +49,7 @@ def own_definition(type_name: str) -> str:
         return STANDARD_MSGDEFS[type_name]
     pkg, _, short = type_name.partition("/msg/")
     if pkg == OUR_PACKAGE and short in OUR_TYPES:
-        source = resources.files("teachapp.recording").joinpath("msg", f"{short}.msg")
-        return source.read_text(encoding="utf-8")
+        return (_OUR_MSG_DIR / f"{short}.msg").read_text(encoding="utf-8")
     raise RecordingError(f"no message definition for {type_name!r}")
 
 
