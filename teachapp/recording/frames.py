@@ -11,9 +11,9 @@ URDF ``rpy`` is fixed-axis roll-pitch-yaw: R = Rz(yaw) · Ry(pitch) · Rx(roll).
 from __future__ import annotations
 
 import math
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from dataclasses import dataclass
+from xml.parsers import expat
 
 import numpy as np
 
@@ -55,29 +55,53 @@ def _floats3(text: str | None, default: Vec3) -> Vec3:
     return (float(parts[0]), float(parts[1]), float(parts[2]))
 
 
+_JOINT_PARTS = ("parent", "child", "origin", "axis")
+
+
 def parse_urdf_joints(urdf: str) -> list[UrdfJoint]:
-    """The joints of a URDF (name, type, parent and child link, origin, axis)."""
+    """The joints of a URDF (name, type, parent and child link, origin, axis).
+
+    Every ``<joint>`` element at any depth, in document order, read from the first ``parent``,
+    ``child``, ``origin`` and ``axis`` element directly inside it; a ``<joint>`` without a parent
+    or child link (a transmission's) is skipped. Read with expat, the parser ElementTree is
+    built on, names as ElementTree gives them (``{namespace}tag``), without building the tree
+    (and without importing ElementTree, ≈ 5 ms at every recording's start).
+    """
+    joints_found: list[tuple[dict[str, str], dict[str, dict[str, str]]]] = []
+    open_parts: list[dict[str, dict[str, str]] | None] = []  # per open element: a joint's parts
+
+    def start(tag: str, attrs: dict[str, str]) -> None:
+        owner = open_parts[-1] if open_parts else None
+        if owner is not None and tag in _JOINT_PARTS:
+            owner.setdefault(tag, attrs)
+        if tag == "joint":
+            parts: dict[str, dict[str, str]] = {}
+            joints_found.append((attrs, parts))
+            open_parts.append(parts)
+        else:
+            open_parts.append(None)
+
+    parser = expat.ParserCreate(namespace_separator="}")
+    parser.StartElementHandler = start
+    parser.EndElementHandler = lambda tag: open_parts.pop()
     try:
-        root = ET.fromstring(urdf)
-    except ET.ParseError as exc:
+        parser.Parse(urdf, True)
+    except expat.ExpatError as exc:
         raise RecordingError(f"the robot URDF is not valid XML: {exc}") from None
     joints: list[UrdfJoint] = []
-    for joint in root.iter("joint"):
-        parent = joint.find("parent")
-        child = joint.find("child")
-        if parent is None or child is None:
+    for attrs, parts in joints_found:
+        if "parent" not in parts or "child" not in parts:
             continue
-        origin = joint.find("origin")
-        xyz = _floats3(origin.get("xyz") if origin is not None else None, (0.0, 0.0, 0.0))
-        rpy = _floats3(origin.get("rpy") if origin is not None else None, (0.0, 0.0, 0.0))
-        axis_el = joint.find("axis")
-        axis = _floats3(axis_el.get("xyz") if axis_el is not None else None, (1.0, 0.0, 0.0))
+        origin = parts.get("origin", {})
+        xyz = _floats3(origin.get("xyz"), (0.0, 0.0, 0.0))
+        rpy = _floats3(origin.get("rpy"), (0.0, 0.0, 0.0))
+        axis = _floats3(parts.get("axis", {}).get("xyz"), (1.0, 0.0, 0.0))
         joints.append(
             UrdfJoint(
-                name=joint.get("name", ""),
-                type=joint.get("type", "fixed"),
-                parent=parent.get("link", ""),
-                child=child.get("link", ""),
+                name=attrs.get("name", ""),
+                type=attrs.get("type", "fixed"),
+                parent=parts["parent"].get("link", ""),
+                child=parts["child"].get("link", ""),
                 xyz_m=xyz,
                 quat_xyzw=quat_xyzw_from_rpy(*rpy),
                 axis=axis,
