@@ -25,6 +25,8 @@ from teachapp.errors import InvalidInputError
 from teachapp.kinematics.arm_models import DEFAULT_MODEL, MODEL_NAMES
 
 if TYPE_CHECKING:
+    import numpy as np
+
     from teachapp.control.params import ControllerParams
     from teachapp.kinematics.mobile_manipulator import RobotDescription
 
@@ -90,8 +92,9 @@ def register(app: typer.Typer) -> None:
         if out is not None and (out.exists() or out.is_symlink()):
             raise InvalidInputError(f"{out} exists; a recording is never overwritten")
         info = SCENARIOS[scenario]
-        part_mass_kg = info.build(desc).part_mass_kg
-        _warn_if_start_outside_ring(desc, scenario, run_params)
+        setup = info.build(desc)
+        part_mass_kg = setup.part_mass_kg
+        _warn_if_start_outside_ring(desc, setup.q0_rad, run_params)
         recorder = DemoRecorder.create(
             path,
             description=desc,
@@ -153,16 +156,15 @@ def register(app: typer.Typer) -> None:
 
 
 def _warn_if_start_outside_ring(
-    desc: RobotDescription, scenario: str, params: ControllerParams
+    desc: RobotDescription, q0_rad: np.ndarray, params: ControllerParams
 ) -> None:
-    """Say so when the scripted start pose is not in UR-Mode for this arm (Table 1 is UR10's)."""
+    """Say so when the scripted start pose ``q0_rad`` is not in UR-Mode for this arm (Table 1
+    is UR10's)."""
     import math
 
     from teachapp.kinematics.mobile_manipulator import ArmKinematics
-    from teachapp.scenarios.definitions import SCENARIOS
 
-    q0 = SCENARIOS[scenario].build(desc).q0_rad
-    u = ArmKinematics(desc).update(q0).p_ee_arm_m
+    u = ArmKinematics(desc).update(q0_rad).p_ee_arm_m
     r = math.hypot(float(u[0]), float(u[1]))
     if not params.r_inner_m <= r <= params.r_outer_m:
         sys.stderr.write(
