@@ -24,8 +24,9 @@ from teachapp.cli.main import main
 """
 
 
-def _run(code: str) -> dict[str, object]:
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(sys.path)}
+def _run(code: str, **extra_env: str) -> dict[str, object]:
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    env.update(PYTHONPATH=os.pathsep.join(sys.path), **extra_env)
     done = subprocess.run(
         [sys.executable, "-c", _WATCH + code], capture_output=True, text=True, env=env, timeout=300
     )
@@ -69,3 +70,19 @@ def test_failed_start_up_turns_the_collector_on_and_a_callers_collector_is_left_
     assert isinstance(by_caller, list) and by_caller, "the caller's collector did not run"
     assert result["enabled"] is True
     assert result["frozen"] == 0
+
+
+def test_numpy_runs_one_blas_thread_unless_the_user_set_it() -> None:
+    """After a command has loaded numpy (here `simulate` refusing an unknown scenario) the
+    process has one thread, numpy's OpenBLAS none of its own; a user's OPENBLAS_NUM_THREADS
+    wins (two threads: the main thread and OpenBLAS's worker)."""
+    code = (
+        "import os\n"
+        "rc = main(['simulate', 'no-such-scenario'])\n"
+        "print(json.dumps({'rc': rc, 'numpy': 'numpy' in sys.modules,\n"
+        "                  'threads': len(os.listdir('/proc/self/task'))}))\n"
+    )
+    ours = _run(code)
+    assert ours == {"rc": 2, "numpy": True, "threads": 1}
+    users = _run(code, OPENBLAS_NUM_THREADS="2")
+    assert users == {"rc": 2, "numpy": True, "threads": 2}
