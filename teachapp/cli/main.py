@@ -124,9 +124,10 @@ def main(argv: list[str] | None = None) -> int:
     # points at the first model class (≈ 30 ms of CPU per start). A user's own setting wins;
     # an empty PYDANTIC_DISABLE_PLUGINS loads their plugins again.
     os.environ.setdefault("PYDANTIC_DISABLE_PLUGINS", "__all__")
-    # teachapp's matrices are 6×6: numpy's OpenBLAS never splits them over threads, but its
-    # worker thread spins at start-up (≈ 0.1 s of CPU beside the import of numpy, taken from
-    # the control thread on a busy machine). One thread; a user's own setting wins.
+    # teachapp's matrices are small (6×6 in the control loop, a few thousand mesh vertices in
+    # the view), but numpy's OpenBLAS starts a worker thread that spins at start-up (60–130 ms
+    # of CPU beside numpy's import, taken from the main thread on a busy machine). One thread;
+    # a user's own setting wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     if argv is None and _command_of(args) in PAUSES_COLLECTOR:
         pause_collector()
