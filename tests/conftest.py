@@ -11,6 +11,10 @@
   Replay a failure: a CI failure replays exactly with ``CI=true pytest tests/test_x.py::test_y``;
   a local one is replayed by re-running the test (the database), or by pasting the printed
   ``@reproduce_failure(...)`` decorator; ``pytest --hypothesis-seed=N`` pins a local run.
+- Under pytest-xdist (``make test``: ``-n 2 --dist loadgroup``) a module's tests run on one
+  worker, so its module fixtures (a server, a browser) are set up once; the modules marked
+  ``xdist_group("robot_emulators")`` share one group, so no two robot emulators with their
+  real-time deadlines ever run at the same time.
 - SIGINT is delivered as usual even when the suite was started as a shell's background job
   (which starts with SIGINT ignored and would pass that on to every child): the tests that
   stop ``teachapp serve`` with Ctrl-C's signal need it.
@@ -57,3 +61,10 @@ def pytest_report_header(config: pytest.Config) -> str:
     else:
         how = "randomised; failures are saved in .hypothesis/ and replayed on the next run"
     return f"hypothesis profile {PROFILE!r}: {how}"
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """Every test without an ``xdist_group`` mark is grouped with its module (module docstring)."""
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None and item.module is not None:
+            item.add_marker(pytest.mark.xdist_group(item.module.__name__))

@@ -41,6 +41,10 @@ from teachapp.robot.ur.setup import URSetup
 from tests.test_robot_mir import Emulator as MirEmulator
 from tests.ur_emulator_helpers import REPO, next_host, ur_emulator
 
+# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
+# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
+pytestmark = pytest.mark.xdist_group("robot_emulators")
+
 DESC = RobotDescription.named("ur10e")
 Q0 = np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0])  # [rad] the UR emulator's start pose
 Q_A = Q0 + np.array([0.15, 0.1, -0.1, 0.0, 0.0, 0.1])  # [rad]

@@ -9,10 +9,15 @@ import sys
 import time
 
 import numpy as np
+import pytest
 
 from teachapp.robot.backend import RobotCommand
 from tests.test_ur_backend import connected
 from tests.ur_emulator_helpers import REPO, ur_emulator
+
+# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
+# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
+pytestmark = pytest.mark.xdist_group("robot_emulators")
 
 
 def _cmd(*args: str) -> list[str]:

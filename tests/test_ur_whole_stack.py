@@ -12,6 +12,7 @@ from functools import partial
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.robot.operator import WrenchProfileHand
@@ -24,6 +25,10 @@ from teachapp.safety.supervisor import SafetySupervisor
 from teachapp.webapp.serve import TeachServer, start_teach_server
 from teachapp.webapp.session import serve_default_params
 from tests.ur_emulator_helpers import ur_emulator
+
+# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
+# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
+pytestmark = pytest.mark.xdist_group("robot_emulators")
 
 DESC = RobotDescription.named("ur10e")
 PARAMS = serve_default_params().model_copy(update={"fixed_base": True})
@@ -77,11 +82,15 @@ def test_with_an_enabling_input_nothing_moves_until_it_is_held(tmp_path: Path) -
         finally:
             ts.close()
         assert emu.count("injected: input3=on") == 1
+    # When the input went on, on the robot clock: the control loop's own event (the first tick
+    # that read it held), not the test's polling, which a loaded machine can delay.
+    (held,) = [e for e in ts.session.recent_events if e.kind == "enable_input" and "held" in e.text]
+    t_held = held.t_ns * 1e-9
     pulled = [s for s in samples if s[1] > 1.0]
-    t0 = pulled[0][0]
-    before = [s for s in pulled if s[0] < t0 + 2.5]  # the input goes on 3 s after the pull
-    after = [s for s in pulled if s[0] > t0 + 4.0]
-    assert len(before) >= 3 and after
+    before = [s for s in pulled if s[0] < t_held]
+    after = [s for s in pulled if s[0] > t_held + 1.0]
+    assert before and before[-1][0] - before[0][0] > 2.0  # pulled for seconds while released
+    assert after
     assert max(s[2] for s in before) < 1e-6  # not a micro-radian while released
     assert after[-1][2] > 1e-3
     assert "enabling input held" in ts.session.last_event_text.get("enable_input", "")
