@@ -54,12 +54,13 @@ typecheck: $(STAMP)
 layers: $(STAMP)
 	$(BIN)/lint-imports
 
-# Two phases: the suite on two workers (pytest-xdist; a module's tests stay on one worker, the
-# robot-emulator tests all on one, one at a time: tests/conftest.py), then the browser tests
-# alone, so Chromium's software rendering never shares the two cores with another test's
-# real-time loop. `pytest tests/test_x.py` runs any part on its own, serially.
+# Three phases: the suite on two workers (pytest-xdist; a module's tests stay on one worker:
+# tests/conftest.py), then the robot-emulator tests alone (their emulators and control loops keep
+# real-time deadlines, the UR's 40 ms watchdog), then the browser tests alone (Chromium draws in
+# software). `pytest tests/test_x.py` runs any part on its own, serially.
 pytest: $(STAMP) browser-deps $(NODE_STAMP)
-	$(BIN)/python -m pytest -q -n 2 --dist loadgroup -m "not browser"
+	$(BIN)/python -m pytest -q -n 2 --dist loadgroup -m "not realtime and not browser"
+	$(BIN)/python -m pytest -q -m realtime
 	$(BIN)/python -m pytest -q -m browser
 
 test: lint typecheck layers pytest

@@ -11,10 +11,9 @@
   Replay a failure: a CI failure replays exactly with ``CI=true pytest tests/test_x.py::test_y``;
   a local one is replayed by re-running the test (the database), or by pasting the printed
   ``@reproduce_failure(...)`` decorator; ``pytest --hypothesis-seed=N`` pins a local run.
-- Under pytest-xdist (``make test``: ``-n 2 --dist loadgroup``) a module's tests run on one
-  worker, so its module fixtures (a server, a browser) are set up once; the modules marked
-  ``xdist_group("robot_emulators")`` share one group, so no two robot emulators with their
-  real-time deadlines ever run at the same time.
+- Under pytest-xdist (``make test``'s first phase: ``-n 2 --dist loadgroup``) a module's tests
+  run on one worker, so its module fixtures (a server, a browser) are set up once. The
+  ``realtime`` and ``browser`` modules run in later phases, alone and serially.
 - SIGINT is delivered as usual even when the suite was started as a shell's background job
   (which starts with SIGINT ignored and would pass that on to every child): the tests that
   stop ``teachapp serve`` with Ctrl-C's signal need it.

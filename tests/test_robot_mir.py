@@ -26,9 +26,9 @@ from teachapp.errors import RobotError
 from teachapp.robot.base_drive import BaseReading, MobileBase
 from teachapp.robot.mir.base import MirBase
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 A_MAX = 2.0  # [m/s²]  the emulator's acceleration limit
 ALPHA_MAX = 2.5  # [rad/s²]

@@ -25,9 +25,9 @@ from teachapp.errors import RobotError
 from teachapp.robot.mir.messages import RobotStateReading, odometry_fields, twist_stamped
 from teachapp.robot.mir.sender import LatestTwistSender
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 speeds = st.floats(-3.0, 3.0, allow_nan=False)
 steps = st.floats(1e-4, 0.05, allow_nan=False)

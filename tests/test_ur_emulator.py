@@ -20,9 +20,9 @@ from teachapp.emulators.ur.config import HandWrench, Injection
 from teachapp.errors import InvalidInputError
 from tests.ur_emulator_helpers import REPO, ur_emulator
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 Q0 = [0.0, -1.9, 1.9, -1.57, -1.57, 0.0]
 VARS = ["timestamp", "actual_q", "actual_qd", "actual_TCP_force", "safety_status_bits"]

@@ -29,9 +29,9 @@ from teachapp.webapp.serve import TeachServer, start_teach_server
 from tests.test_robot_mir import Emulator as MirEmulator
 from tests.ur_emulator_helpers import REPO, ur_emulator
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 ENV = {**os.environ, "PYTHONPATH": str(REPO)}
 

@@ -22,9 +22,9 @@ from teachapp.robot.mir.base import MirBase
 from tests.test_robot_mir import Emulator as MirEmulator
 from tests.ur_emulator_helpers import REPO, ur_emulator
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 WATCHDOG_HZ = 25.0  # [Hz] URSetup's default
 EMULATOR_STEP_S = 0.002  # [s] the UR emulator checks its watchdog once per 500 Hz step

@@ -41,9 +41,9 @@ from teachapp.robot.ur.setup import URSetup
 from tests.test_robot_mir import Emulator as MirEmulator
 from tests.ur_emulator_helpers import REPO, next_host, ur_emulator
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 DESC = RobotDescription.named("ur10e")
 Q0 = np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0])  # [rad] the UR emulator's start pose

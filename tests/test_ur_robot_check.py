@@ -15,9 +15,9 @@ from teachapp.robot.backend import RobotCommand
 from tests.test_ur_backend import connected
 from tests.ur_emulator_helpers import REPO, ur_emulator
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 
 def _cmd(*args: str) -> list[str]:

@@ -18,9 +18,9 @@ from teachapp.robot.ur.setup import URSetup
 from teachapp.webapp.serve import start_teach_server
 from tests.ur_emulator_helpers import REPO, ur_emulator
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 
 def test_serve_stack_drives_the_emulated_ur_and_stops_its_script_on_close(tmp_path: Path) -> None:

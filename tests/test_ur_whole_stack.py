@@ -26,9 +26,9 @@ from teachapp.webapp.serve import TeachServer, start_teach_server
 from teachapp.webapp.session import serve_default_params
 from tests.ur_emulator_helpers import ur_emulator
 
-# All robot-emulator tests run on one pytest-xdist worker, one at a time (`make test`): their
-# emulators and control loops keep real-time deadlines (the UR's 40 ms watchdog).
-pytestmark = pytest.mark.xdist_group("robot_emulators")
+# Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
+# test` runs these modules alone, one test at a time, after the parallel phase.
+pytestmark = pytest.mark.realtime
 
 DESC = RobotDescription.named("ur10e")
 PARAMS = serve_default_params().model_copy(update={"fixed_base": True})
