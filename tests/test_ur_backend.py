@@ -165,7 +165,7 @@ def test_hand_wrench_reads_as_the_simulator_reads_it() -> None:
 def test_watchdog_stops_the_arm_when_teachapp_stops_commanding() -> None:
     """teachapp hanging (no command after moving): the emulator's watchdog stops the program
     within its period, the arm comes to rest and the backend reports the program stopped."""
-    with ur_emulator() as emu, connected(emu) as backend:
+    with ur_emulator(strict_watchdog=True) as emu, connected(emu) as backend:
         t0 = t_s(backend.read_state())
         qd = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.3])
         moving = feed(backend, qd, t0 + 0.4)[-1]

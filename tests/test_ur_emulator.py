@@ -16,7 +16,8 @@ import rtde_control
 import rtde_receive
 
 from teachapp.emulators.ur import rtde
-from teachapp.emulators.ur.config import HandWrench, Injection
+from teachapp.emulators.ur.arm import EmulatedArm
+from teachapp.emulators.ur.config import EmulatorConfig, HandWrench, Injection
 from teachapp.errors import InvalidInputError
 from tests.ur_emulator_helpers import REPO, ur_emulator
 
@@ -133,7 +134,7 @@ def test_speed_over_the_joint_limit_is_a_protective_stop() -> None:
 def test_watchdog_stops_the_arm_when_commands_stop() -> None:
     """setWatchdog(25 Hz), speedJ fed, then nothing: the emulator stops the program (all
     watchdogs removed) and the arm comes to rest."""
-    with ur_emulator() as emu:
+    with ur_emulator(strict_watchdog=True) as emu:
         rx = _receive(emu.host)
         ctl = rtde_control.RTDEControlInterface(emu.host, 500.0)
         try:
@@ -215,3 +216,22 @@ def test_emulator_cli_bad_input_is_one_line_and_exit_2() -> None:
     assert proc.returncode == 2
     assert len(proc.stderr.strip().splitlines()) == 1
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize(("tolerance_s", "stopped_after_s"), [(0.0, 0.06), (0.25, 0.31)])
+def test_the_watchdog_stops_the_program_after_its_period_and_the_tolerance(
+    tolerance_s: float, stopped_after_s: float
+) -> None:
+    """No input for 0.06 s stops the program at 25 Hz (UR's rule); a tolerance of 0.25 s (the
+    tests' option for a shared machine) lets it run until 0.04 + 0.25 s have passed."""
+    lines: list[str] = []
+    arm = EmulatedArm(EmulatorConfig(watchdog_tolerance_s=tolerance_s), lines.append)
+    assert arm.start_program("rtde_control")
+    arm.set_watchdog("input_int_register_0", 25.0)
+    time.sleep(0.06)
+    arm.step(0.002)
+    assert arm.program_running == (tolerance_s > 0.0), lines
+    time.sleep(max(0.0, stopped_after_s - 0.06))
+    arm.step(0.002)
+    assert not arm.program_running, lines
+    assert any("watchdog: input_int_register_0 not updated" in line for line in lines)

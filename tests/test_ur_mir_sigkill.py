@@ -39,7 +39,9 @@ def test_sigkill_mid_motion_stops_the_arm_by_watchdog_and_the_base_by_its_timeou
     timeout and its odometry comes to rest."""
     mir = MirEmulator()
     try:
-        with ur_emulator("--clock", "program", "--hand-wrench=-40,0,0,0,0,0@2-60") as emu:
+        with ur_emulator(
+            "--clock", "program", "--hand-wrench=-40,0,0,0,0,0@2-60", strict_watchdog=True
+        ) as emu:
             proc = subprocess.Popen(
                 [
                     sys.executable,

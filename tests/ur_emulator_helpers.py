@@ -74,13 +74,22 @@ class Emulator:
         return False
 
 
+WATCHDOG_TOLERANCE_S = 0.25
+"""[s] what the emulator's RTDE watchdog allows beyond UR's rule in the tests that do not test
+the watchdog: this shared test machine stalls a client's control loop for 40 ms and more (up to
+half of its CPU time was seen stolen by the hypervisor), which would stop the program in tests of
+something else. The watchdog's own tests start the emulator with ``strict_watchdog=True``."""
+
+
 @contextmanager
-def ur_emulator(*args: str) -> Iterator[Emulator]:
-    """``python -m teachapp.emulators.ur --host <own address> *args`` for the ``with`` block."""
+def ur_emulator(*args: str, strict_watchdog: bool = False) -> Iterator[Emulator]:
+    """``python -m teachapp.emulators.ur --host <own address> *args`` for the ``with`` block;
+    the watchdog with :data:`WATCHDOG_TOLERANCE_S` unless ``strict_watchdog`` (UR's rule)."""
     host = next_host()
     env = {**os.environ, "PYTHONPATH": str(REPO), "PYTHONUNBUFFERED": "1"}
+    tolerance = () if strict_watchdog else ("--watchdog-tolerance", str(WATCHDOG_TOLERANCE_S))
     proc = subprocess.Popen(
-        [sys.executable, "-m", "teachapp.emulators.ur", "--host", host, *args],
+        [sys.executable, "-m", "teachapp.emulators.ur", "--host", host, *tolerance, *args],
         stdout=subprocess.PIPE,
         stderr=subprocess.STDOUT,
         text=True,

@@ -24,10 +24,12 @@ def build_config(
     hand_wrench: list[str],
     inject: list[str],
     clock: str = "start",
+    watchdog_tolerance_s: float = 0.0,
 ) -> EmulatorConfig:
     """The emulator's configuration from command-line texts; raises InvalidInputError."""
     return EmulatorConfig(
         clock=clock,
+        watchdog_tolerance_s=watchdog_tolerance_s,
         host=host,
         model=model,
         controller=controller,
@@ -66,10 +68,24 @@ def main(argv: list[str] | None = None) -> int:
         help="--hand-wrench and --inject times count from the emulator's start or from the "
         "first control program's start",
     )
+    parser.add_argument(
+        "--watchdog-tolerance",
+        type=float,
+        default=0.0,
+        metavar="S",
+        help="extra seconds the RTDE watchdog allows beyond its client's period (UR: none; "
+        "for tests on a shared machine that do not test the watchdog)",
+    )
     args = parser.parse_args(argv)
     try:
         config = build_config(
-            args.host, args.model, args.controller, args.hand_wrench, args.inject, args.clock
+            args.host,
+            args.model,
+            args.controller,
+            args.hand_wrench,
+            args.inject,
+            args.clock,
+            args.watchdog_tolerance,
         )
         run(config)
     except TeachappError as exc:

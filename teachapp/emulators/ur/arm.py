@@ -157,7 +157,9 @@ class EmulatedArm:
             self.watchdog_field = field
             self.watchdog_hz = min_hz if min_hz > 0 else None
             self.input_updated_wall_s[field] = time.monotonic()
-            self.log(f"watchdog on {field} at {min_hz:g} Hz (action: stop)")
+            tolerance = self.config.watchdog_tolerance_s
+            extra = f"; {tolerance:g} s tolerance, not UR's rule" if tolerance > 0.0 else ""
+            self.log(f"watchdog on {field} at {min_hz:g} Hz (action: stop){extra}")
 
     def inputs_updated(self, names: tuple[str, ...]) -> None:
         with self.lock:
@@ -270,7 +272,8 @@ class EmulatedArm:
             if self.watchdog_hz is not None and self.program_running:
                 now = time.monotonic()
                 age_s = now - self.input_updated_wall_s.get(self.watchdog_field, now)
-                if age_s > 1.0 / self.watchdog_hz and not inputs_pending():
+                allowed_s = 1.0 / self.watchdog_hz + self.config.watchdog_tolerance_s
+                if age_s > allowed_s and not inputs_pending():
                     self.log(
                         f"watchdog: {self.watchdog_field} not updated for {age_s:.3f} s "
                         f"(minimum {self.watchdog_hz:g} Hz)"

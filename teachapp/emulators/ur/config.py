@@ -121,6 +121,10 @@ class EmulatorConfig:
     clock: str = "start"
     """What ``--hand-wrench`` and ``--inject`` times count from: ``start`` (the emulator's
     start) or ``program`` (the first control program started: after a client's connect)."""
+    watchdog_tolerance_s: float = 0.0
+    """Extra time [s] the emulator's RTDE watchdog allows beyond the period its client armed
+    (UR's rule: none). For tests on a shared machine whose stalls are not what they test; the
+    tests of the watchdog itself keep 0."""
     extra: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -133,6 +137,8 @@ class EmulatorConfig:
             )
         if self.clock not in ("start", "program"):
             raise InvalidInputError(f"--clock {self.clock!r}: one of start, program")
+        if not 0.0 <= self.watchdog_tolerance_s <= 10.0:
+            raise InvalidInputError(f"--watchdog-tolerance {self.watchdog_tolerance_s}: 0..10 s")
         if len(self.q0_rad) != 6 or len(self.tcp_offset) != 6:
             raise InvalidInputError("q0_rad and tcp_offset need six numbers")
 
