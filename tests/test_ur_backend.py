@@ -217,11 +217,16 @@ def test_injected_state_halts_the_loop_and_nothing_resumes(
         assert state.status.condition is condition, state.status
         first = next(k for k, t in enumerate(after) if t.protective_stop)
         halted = after[first:]
-        while len(halted) < 100:  # a loaded machine ticks slower than 500 Hz
+        t_halt = halted[0].t_ns * 1e-9
+        wall_end = time.monotonic() + 1.5
+        # 0.6 s of the robot's clock, not a tick count: a loaded machine ticks slower than 500 Hz.
+        while halted[-1].t_ns * 1e-9 < t_halt + 0.6 and time.monotonic() < wall_end:
             halted.append(loop.tick())
             time.sleep(0.002)
         assert all(t.protective_stop for t in halted)  # from the first halted tick on
-        late = halted[-100:]  # the last 0.2 s or more
+        # Past any stop ramp; a lost link's clock stands still: then the last 100 ticks.
+        late = [t for t in halted if t.t_ns * 1e-9 >= t_halt + 0.4] or halted[-100:]
+        assert len(late) >= 10, [t.t_ns for t in halted[-3:]]
         np.testing.assert_allclose(late[-1].q_rad, late[0].q_rad, atol=1e-9)
         assert "power on" not in emu.log() and "brake release" not in emu.log()
 
