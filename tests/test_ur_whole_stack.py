@@ -36,7 +36,7 @@ Q0 = np.array([0.0, -1.9, 1.9, -1.57, -1.57, 0.0])  # the UR emulator's start po
 PULL_ARM_N = (0.0, 6.0, 0.0, 0.0, 0.0, 0.0)  # [N, N·m] on the tool at the TCP, Σ_M (= Σ_W here)
 
 
-def _serve(setup: URSetup, tmp_path: Path) -> TeachServer:
+def _serve(setup: URSetup, tmp_path: Path, safety: SafetyConfig | None = None) -> TeachServer:
     return start_teach_server(
         desc=DESC,
         params=PARAMS,
@@ -44,6 +44,7 @@ def _serve(setup: URSetup, tmp_path: Path) -> TeachServer:
         recordings_dir=tmp_path,
         token=None,
         backend_factory=partial(ur_backend, setup),
+        safety=safety,
     )
 
 
@@ -109,8 +110,11 @@ def test_a_hand_wrench_moves_the_tcp_as_the_simulator_does(tmp_path: Path) -> No
     simulator's (ControlLoop, same parameters and supervisor) within 10 % of its magnitude
     and 5° of direction. The emulator ramps speedj at 4 rad/s², the simulator follows the
     command at once: both are in steady state after 0.5 s."""
+    # The supervisor's stale-sensor rule (no new FT sample for 3 ticks: the arm halts for
+    # 0.2 s) is not what this compares, and this shared machine stalls the control process for
+    # more than 6 ms often enough to halt the arm inside the window: 25 ticks (50 ms) here.
     with ur_emulator("--clock", "program", "--hand-wrench=0,6,0,0,0,0@1-60") as emu:
-        ts = _serve(URSetup(host=emu.host), tmp_path)
+        ts = _serve(URSetup(host=emu.host), tmp_path, SafetyConfig(stale_ticks=25))
         try:
             samples = _samples(ts, until_s=1.6)
         finally:

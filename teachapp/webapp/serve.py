@@ -34,6 +34,7 @@ from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.recording.records import EventRecord
 from teachapp.robot.backend import RobotBackend
 from teachapp.safety.access import bind_warning, is_loopback_host
+from teachapp.safety.config import SafetyConfig
 from teachapp.webapp.access import TokenLike, generate_token, token_text
 from teachapp.webapp.app import TeachApp, bias_text
 from teachapp.webapp.liveness import PONG_DEADLINE_S
@@ -118,6 +119,7 @@ def start_teach_server(
     zero_bias: bool = False,
     liveness_deadline_s: float = PONG_DEADLINE_S,
     robot_notice: str = "",
+    safety: SafetyConfig | None = None,
 ) -> TeachServer:
     """Start control, the viser server and the view. ``token=True``: generate one; ``None`` or
     ``False``: no token (the first browser that asks holds control; tests only).
@@ -129,7 +131,8 @@ def start_teach_server(
     hand yet); the event is :attr:`TeachServer.bias_event`. ``liveness_deadline_s`` [s]: how
     long the holder's browser may take to answer a ping before its hold is dropped
     (:mod:`teachapp.webapp.liveness`). ``robot_notice``: a line about the robot the page
-    always shows (e.g. the warning of a UR without an enabling input)."""
+    always shows (e.g. the warning of a UR without an enabling input). ``safety``: the safety
+    supervisor's configuration (default :class:`~teachapp.safety.config.SafetyConfig`)."""
     desc = desc or RobotDescription()
     params = params or serve_default_params()
     if token is True:
@@ -146,6 +149,7 @@ def start_teach_server(
         recordings_dir=recordings_dir,
         rate_hz=rate_hz,
         backend_factory=backend_factory,
+        safety=safety,
     )
     if port != 0 and not _port_free(host, port):
         raise InvalidInputError(f"port {port} on {host} is in use; pick another with --port")
