@@ -65,5 +65,6 @@ def pytest_report_header(config: pytest.Config) -> str:
 def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
     """Every test without an ``xdist_group`` mark is grouped with its module (module docstring)."""
     for item in items:
-        if item.get_closest_marker("xdist_group") is None and item.module is not None:
-            item.add_marker(pytest.mark.xdist_group(item.module.__name__))
+        module = getattr(item, "module", None)  # a Python test's module (not every item has one)
+        if item.get_closest_marker("xdist_group") is None and module is not None:
+            item.add_marker(pytest.mark.xdist_group(module.__name__))
