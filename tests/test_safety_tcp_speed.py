@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from teachapp.kinematics.dh import dh_frames
@@ -55,14 +55,14 @@ def tcp_twist_world_fd(q: np.ndarray, base: np.ndarray, u: np.ndarray) -> tuple[
     h = 1e-5  # [s]
 
     def moved(t: float) -> tuple[np.ndarray, np.ndarray]:
-        theta = base[2] + u[7] * t
-        if abs(u[7]) > 1e-12:  # the exact unicycle arc
-            x = base[0] + u[6] / u[7] * (math.sin(theta) - math.sin(base[2]))
-            y = base[1] - u[6] / u[7] * (math.cos(theta) - math.cos(base[2]))
-        else:
-            x = base[0] + u[6] * math.cos(base[2]) * t
-            y = base[1] + u[6] * math.sin(base[2]) * t
-        return tcp_pose_world(q + u[:6] * t, np.array([x, y, theta]))
+        # The exact unicycle arc, (v/ω)(sin θ(t) − sin θ₀, cos θ₀ − cos θ(t)), written as
+        # v t (cos, sin)(θ₀ + ωt/2) · sin(ωt/2)/(ωt/2): the same, without the cancellation
+        # that the difference form suffers for a tiny ω (ω = 7e-12 rad/s gave 0.79 m/s).
+        half = u[7] * t / 2
+        chord = 1.0 if half == 0.0 else math.sin(half) / half
+        x = base[0] + u[6] * t * math.cos(base[2] + half) * chord
+        y = base[1] + u[6] * t * math.sin(base[2] + half) * chord
+        return tcp_pose_world(q + u[:6] * t, np.array([x, y, base[2] + u[7] * t]))
 
     (p1, R1), (p0, R0) = moved(h), moved(-h)
     v = (p1 - p0) / (2 * h)
@@ -84,6 +84,9 @@ RATE = st.floats(-3.0, 3.0)
     w=st.floats(-1.0, 1.0),
     heading=st.floats(-math.pi, math.pi),
 )
+# A local run drew a tiny turn rate beside a fast drive, where the oracle's arc once cancelled.
+@example(q=[0.0] * 6, qd=[0.0] * 6, v=1.0, w=7.2351424996636005e-12, heading=0.25)
+@example(q=[0.0] * 6, qd=[0.0] * 6, v=1.0, w=7.2351424996636005e-12, heading=1.0)
 def test_limited_command_keeps_the_tcp_under_its_speed_limits_in_the_world_frame(
     q: list[float], qd: list[float], v: float, w: float, heading: float
 ) -> None:
