@@ -55,12 +55,13 @@ layers: $(STAMP)
 	$(BIN)/lint-imports
 
 # Three phases: the suite on two workers (pytest-xdist; a module's tests stay on one worker:
-# tests/conftest.py), then the robot-emulator tests alone (their emulators and control loops keep
-# real-time deadlines, the UR's 40 ms watchdog), then the browser tests alone (Chromium draws in
+# tests/conftest.py), then the robot-emulator tests on three workers (`--dist load`: they keep
+# real-time deadlines such as the UR's 40 ms watchdog but mostly wait on the emulated robots'
+# clocks, under one core of CPU in all), then the browser tests alone (Chromium draws in
 # software). `pytest tests/test_x.py` runs any part on its own, serially.
 pytest: $(STAMP) browser-deps $(NODE_STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup -m "not realtime and not browser"
-	$(BIN)/python -m pytest -q -m realtime
+	$(BIN)/python -m pytest -q -n 3 --dist load -m realtime
 	$(BIN)/python -m pytest -q -m browser
 
 test: lint typecheck layers pytest

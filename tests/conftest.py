@@ -13,7 +13,9 @@
   ``@reproduce_failure(...)`` decorator; ``pytest --hypothesis-seed=N`` pins a local run.
 - Under pytest-xdist (``make test``'s first phase: ``-n 2 --dist loadgroup``) a module's tests
   run on one worker, so its module fixtures (a server, a browser) are set up once. The
-  ``realtime`` and ``browser`` modules run in later phases, alone and serially.
+  ``realtime`` modules run in a second phase on three workers test by test (``--dist load``:
+  they have no module fixtures, and their time is mostly waiting on an emulated robot's
+  clock), the ``browser`` modules in a third, serially.
 - SIGINT is delivered as usual even when the suite was started as a shell's background job
   (which starts with SIGINT ignored and would pass that on to every child): the tests that
   stop ``teachapp serve`` with Ctrl-C's signal need it.
