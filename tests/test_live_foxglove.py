@@ -23,6 +23,7 @@ import numpy as np
 import pytest
 from mcap.reader import make_reader
 from rosbags.typesys import Stores, get_types_from_msg, get_typestore
+from webapp_helpers import run_serve_until_ready
 from websockets.sync.client import ClientConnection, connect
 
 from teachapp.errors import InvalidInputError, LiveError
@@ -344,3 +345,48 @@ def test_mesh_assets_are_the_meshes_the_description_names() -> None:
     assert all(p.is_file() and p.suffix == ".dae" for p in assets.values())
     assert mesh_assets('<robot name="r"><link name="a"/></robot>') == {}
     assert mesh_assets("not xml <") == {}
+
+
+def test_cli_foxglove_serves_on_the_port_given(tmp_path: Path) -> None:
+    """`serve --foxglove --foxglove-port 0` prints the server's ws:// address, and a Foxglove
+    client connected to it sees the session's channels."""
+
+    def connect_to_the_printed_address(text: str) -> None:
+        (line,) = [ln for ln in text.splitlines() if "Foxglove WebSocket connection" in ln]
+        url = next(w for w in line.split() if w.startswith("ws://127.0.0.1:"))
+        client = FoxClient.open(int(url.rsplit(":", 1)[1]), SUBPROTOCOLS[1])
+        try:
+            _wait(lambda: "/joint_states" in client.channels, what="the channels")
+        finally:
+            client.close()
+
+    args = ["--port", "0", "--recordings", str(tmp_path), "--foxglove", "--foxglove-port", "0"]
+    run_serve_until_ready(args, check_url=False, while_running=connect_to_the_printed_address)
+
+
+def test_cli_foxglove_alone_takes_the_foxglove_apps_port(tmp_path: Path) -> None:
+    """`serve --foxglove` with no port listens on 8765, the Foxglove app's default: with 8765
+    taken, it stops before serving, in one line naming that port (exit code 2)."""
+    import socket
+    import subprocess
+    import sys
+
+    taken = socket.socket()
+    try:
+        try:
+            taken.bind(("127.0.0.1", 8765))
+            taken.listen()
+        except OSError:
+            pass  # another program holds 8765: taken either way
+        serve = ["serve", "--port", "0", "--recordings", str(tmp_path), "--foxglove"]
+        proc = subprocess.run(
+            [sys.executable, "-m", "teachapp", *serve],
+            capture_output=True,
+            text=True,
+            timeout=120,
+        )
+    finally:
+        taken.close()
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    (line,) = proc.stderr.splitlines()
+    assert line.startswith("teachapp: error: cannot start the Foxglove server on 127.0.0.1:8765")

@@ -12,6 +12,7 @@ import viser
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from viser.extras import ViserUrdf
+from webapp_helpers import run_serve_until_ready
 
 from teachapp.errors import InvalidInputError
 from teachapp.kinematics.mobile_manipulator import (
@@ -217,41 +218,6 @@ def test_cli_serve_respects_guard_profile_of_params_file(tmp_path: Path) -> None
     text = run_serve_until_ready([*args, "--no-zero-bias"], check_url=False)
     assert "guard profile 'linear' (set in" in text
     assert "not tared (--no-zero-bias)" in text
-
-
-def run_serve_until_ready(args: list[str], *, check_url: bool) -> str:
-    """Start `teachapp serve ARGS`, read its output up to the Ctrl-C line, optionally GET the
-    URL, stop it with SIGINT; returns the output (exit code 0 checked)."""
-    import signal
-    import subprocess
-    import sys
-    import urllib.request
-
-    cmd = [sys.executable, "-m", "teachapp", "serve", *args]
-    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-    lines: list[str] = []
-    try:
-        assert proc.stdout is not None
-        for line in proc.stdout:
-            lines.append(line)
-            if "Ctrl-C" in line:
-                break
-        text = "".join(lines)
-        url = next(w for w in text.split() if w.startswith("http://127.0.0.1:"))
-        assert "control token: " in text
-        if check_url:
-            with urllib.request.urlopen(url, timeout=10) as response:
-                assert response.status == 200
-    finally:
-        proc.send_signal(signal.SIGINT)
-        try:
-            code = proc.wait(timeout=30)
-        except subprocess.TimeoutExpired:
-            proc.kill()  # a failed test leaves no server running
-            proc.wait(10)
-            raise
-    assert code == 0, "".join(lines)
-    return text
 
 
 def test_serve_guard_profile_barrier_unless_file_sets_it(tmp_path: Path) -> None:

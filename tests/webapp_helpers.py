@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
+import signal
+import subprocess
+import sys
 import time
+import urllib.request
 from collections.abc import Callable, Iterator
 from typing import Any
 
@@ -100,3 +104,38 @@ def gui_input(handle: Any, value: Any, client: FakeClient) -> None:
     event = type("E", (), {"client_id": client.client_id, "client": client, "target": handle})()
     for cb in handle._impl.update_cb:
         cb(event)
+
+
+def run_serve_until_ready(
+    args: list[str], *, check_url: bool, while_running: Callable[[str], None] | None = None
+) -> str:
+    """Start `teachapp serve ARGS`, read its output up to the Ctrl-C line, optionally GET the
+    URL and call ``while_running(output)``, stop it with SIGINT; returns the output (exit code
+    0 checked)."""
+    cmd = [sys.executable, "-m", "teachapp", "serve", *args]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    lines: list[str] = []
+    try:
+        assert proc.stdout is not None
+        for line in proc.stdout:
+            lines.append(line)
+            if "Ctrl-C" in line:
+                break
+        text = "".join(lines)
+        url = next(w for w in text.split() if w.startswith("http://127.0.0.1:"))
+        assert "control token: " in text
+        if check_url:
+            with urllib.request.urlopen(url, timeout=10) as response:
+                assert response.status == 200
+        if while_running is not None:
+            while_running(text)
+    finally:
+        proc.send_signal(signal.SIGINT)
+        try:
+            code = proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            proc.kill()  # a failed test leaves no server running
+            proc.wait(10)
+            raise
+    assert code == 0, "".join(lines)
+    return text

@@ -71,14 +71,16 @@ def register(app: typer.Typer) -> None:
             "--zenoh-connect",
             help="Zenoh router to join, e.g. tcp/HOST:7447 (rmw_zenohd); default: run one here.",
         ),
-        foxglove: int | None = typer.Option(
-            None,
+        foxglove: bool = typer.Option(
+            False,
             "--foxglove",
-            is_flag=False,
-            flag_value=8765,
-            metavar="[PORT]",
-            help="Publish the live topics to the Foxglove app on this port (8765 if none given; "
-            "loopback unless --allow-remote; docs/foxglove.md).",
+            help="Publish the live topics to the Foxglove app (ws://127.0.0.1:8765; loopback "
+            "unless --allow-remote; docs/foxglove.md).",
+        ),
+        foxglove_port: int | None = typer.Option(
+            None,
+            "--foxglove-port",
+            help="Port of --foxglove (default 8765, the Foxglove app's own).",
         ),
         mir_host: str | None = MIR_HOST,
         mir_port: int = MIR_PORT,
@@ -110,7 +112,7 @@ def register(app: typer.Typer) -> None:
 
             raise InvalidInputError("--record NAME: the name is empty")
         ros2_options = _ros2(ros2, ros_domain_id, zenoh_connect, allow_remote)
-        foxglove_options = _foxglove(foxglove, allow_remote)
+        foxglove_options = _foxglove(foxglove, foxglove_port, allow_remote)
         run(
             model=model,
             host=host,
@@ -129,10 +131,14 @@ def register(app: typer.Typer) -> None:
         )
 
 
-def _foxglove(port: int | None, allow_remote: bool) -> Any:
-    """The :class:`~teachapp.live.foxglove_transport.FoxgloveOptions` of ``--foxglove``, or
-    None."""
-    if port is None:
+def _foxglove(on: bool, port: int | None, allow_remote: bool) -> Any:
+    """The :class:`~teachapp.live.foxglove_transport.FoxgloveOptions` of ``--foxglove
+    [--foxglove-port PORT]``, or None."""
+    if not on:
+        if port is not None:
+            from teachapp.errors import InvalidInputError
+
+            raise InvalidInputError("--foxglove-port needs --foxglove")
         return None
     from teachapp.live.foxglove_transport import FoxgloveOptions
 

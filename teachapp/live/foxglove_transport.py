@@ -1,5 +1,5 @@
 """The live topics in the Foxglove app: a :class:`~teachapp.live.tap.LiveTransport` on the
-``foxglove-sdk`` websocket server (``teachapp serve --foxglove [PORT]``).
+``foxglove-sdk`` websocket server (``teachapp serve --foxglove [--foxglove-port PORT]``).
 
 ::
 
@@ -53,7 +53,7 @@ SERVER_NAME = "teachapp"
 
 @dataclass(frozen=True, slots=True)
 class FoxgloveOptions:
-    """Where the Foxglove server listens (``teachapp serve --foxglove [PORT]``)."""
+    """Where the Foxglove server listens (``teachapp serve --foxglove [--foxglove-port PORT]``)."""
 
     port: int = DEFAULT_PORT
     """TCP port [-]; 0 picks a free one (the tests)."""
@@ -63,7 +63,7 @@ class FoxgloveOptions:
 
     def __post_init__(self) -> None:
         if not 0 <= self.port <= 65535:
-            raise InvalidInputError(f"--foxglove port must be in 0..65535, got {self.port}")
+            raise InvalidInputError(f"--foxglove-port must be in 0..65535, got {self.port}")
         try:
             ipaddress.ip_address(self.host)
         except ValueError:
@@ -72,9 +72,11 @@ class FoxgloveOptions:
             raise InvalidInputError("the Foxglove backlog must hold at least one message")
 
     @staticmethod
-    def for_serve(port: int, *, allow_remote: bool) -> FoxgloveOptions:
-        """The options of ``--foxglove PORT`` with or without ``--allow-remote``."""
-        return FoxgloveOptions(port=port, host=REMOTE_HOST if allow_remote else LOOPBACK_HOST)
+    def for_serve(port: int | None, *, allow_remote: bool) -> FoxgloveOptions:
+        """The options of ``--foxglove [--foxglove-port PORT]`` (None: :data:`DEFAULT_PORT`),
+        with or without ``--allow-remote``."""
+        host = REMOTE_HOST if allow_remote else LOOPBACK_HOST
+        return FoxgloveOptions(port=DEFAULT_PORT if port is None else port, host=host)
 
     @property
     def loopback(self) -> bool:
