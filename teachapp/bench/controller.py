@@ -216,6 +216,16 @@ def _bare_fk_jacobian_ns(n: int) -> list[int]:
         gc.enable()
 
 
+_LIBRARIES = """\
+import gc; gc.disable()
+import time, numpy, pinocchio, pydantic, typer, mcap.writer
+class _Model(pydantic.BaseModel):
+    x: float = 0.0
+_Model(); print(repr(time.time()))
+"""
+"""The floor under the start-up: the libraries ``simulate`` needs before its first tick, imported
+as the command does (collector paused), and pydantic's one-off cost of a first model class."""
+
 _TIMING = (
     r"first tick at unix (?P<unix>[0-9.]+) s; tick median (?P<median>[0-9.]+) µs, "
     r"p99 (?P<p99>[0-9.]+) µs"
@@ -231,12 +241,15 @@ def bench_cli_path(repeats: int, n_bare: int) -> None:
     bare_med: list[float] = []
     bare_p99: list[float] = []
     imports = [sys.executable, "-c", "import time, numpy, pinocchio; print(repr(time.time()))"]
+    libraries = [sys.executable, "-c", _LIBRARIES]
+    libs_s: list[float] = []
     simulate = [sys.executable, "-m", "teachapp", "simulate", "straight-pull", "--timing"]
     with tempfile.TemporaryDirectory() as tmp:  # warm-up: bytecode cache, file-system cache
         _spawn_until(imports, r"(?P<unix>[0-9.]+)")
         _spawn_until([*simulate, "--out", str(Path(tmp) / "x.mcap")], _TIMING)
     for _ in range(repeats):  # interleaved: baseline, the command, the bare call
         base_s.append(_spawn_until(imports, r"(?P<unix>[0-9.]+)")[0])
+        libs_s.append(_spawn_until(libraries, r"(?P<unix>[0-9.]+)")[0])
         with tempfile.TemporaryDirectory() as tmp:
             seconds, found = _spawn_until([*simulate, "--out", str(Path(tmp) / "x.mcap")], _TIMING)
         startup_s.append(seconds)
@@ -265,9 +278,17 @@ def bench_cli_path(repeats: int, n_bare: int) -> None:
         f"  baseline `import numpy, pinocchio` median {m(base_s):6.3f} s   "
         f"({runs(base_s, '.3f')}; spawn → after the imports)"
     )
+    print(
+        f"  the libraries alone            median {m(libs_s):6.3f} s   "
+        f"({runs(libs_s, '.3f')}; spawn → numpy, pinocchio, pydantic, typer, mcap imported, "
+        "one model class built)"
+    )
     ratio = m(startup_s) / m(base_s)
     verdict = "met" if ratio <= 2 else "NOT met"
-    print(f"  ratio start-up / imports {ratio:.2f}x (target ≤ 2x: {verdict})")
+    print(
+        f"  ratio start-up / imports {ratio:.2f}x (target ≤ 2x: {verdict}); "
+        f"the libraries alone {m(libs_s) / m(base_s):.2f}x"
+    )
     print(
         f"  tick with recording            median {m(tick_med):6.1f} µs   p99 {m(tick_p99):7.1f} µs"
         f"   (medians of the runs; {runs(tick_med, '.1f')})"
