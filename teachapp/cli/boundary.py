@@ -13,7 +13,7 @@ path is shortened to its two ends, so that a 5 000-character name still gives on
 
 A server command also keeps the websockets server's tracebacks of connections that never sent a
 request (a port scan) out of the operator's terminal
-(:func:`teachapp.cli.handshake_noise.quiet_handshake_failures`).
+(:func:`teachapp.cli.handshake_noise.quiet_websocket_noise`).
 """
 
 from __future__ import annotations

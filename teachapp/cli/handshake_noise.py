@@ -1,23 +1,33 @@
-"""The websockets server's log in the operator's terminal: a port scan is no traceback.
+"""The web server's noise in the operator's terminal: a port scan is no traceback, a page
+closed while it loads is no warning.
 
 Example (``serve`` and the browser ``replay`` call it before their server starts)::
 
-    quiet_handshake_failures()
+    quiet_websocket_noise()
 
-A connection closed before it sent a request (a port scan, a load balancer's health check) makes
-the websockets server under viser log a traceback; :class:`HandshakeNoiseFilter` drops it, and
-turns any other failed handshake (bytes that are not HTTP) into one line. Apart from
-:mod:`teachapp.cli.boundary`, so that a command without a server does not load ``logging``.
+- A connection closed before it sent a request (a port scan, a load balancer's health check)
+  makes the websockets server under viser log a traceback; :class:`HandshakeNoiseFilter` drops
+  it, and turns any other failed handshake (bytes that are not HTTP) into one line.
+- A browser that closes its page while the page's panel is still being built makes viser warn
+  for each message queued to the closed connection ("Queued a GuiButtonMessage on a closed
+  connection … it will never be delivered"): nothing is lost (that client is gone), so
+  :data:`CLOSED_CONNECTION_WARNING` is ignored.
+
+Apart from :mod:`teachapp.cli.boundary`, so that a command without a server does not load
+``logging``.
 """
 
 from __future__ import annotations
 
 import logging
+import warnings
 
 from teachapp.cli.boundary import one_line
 
 HANDSHAKE_LOGGER = "websockets.server"
 """The logger of the websockets server under viser (``serve`` and the browser ``replay``)."""
+CLOSED_CONNECTION_WARNING = r"Queued a \w+ on a closed connection"
+"""The start of viser's warning for a message queued to a client that has disconnected."""
 
 
 class HandshakeNoiseFilter(logging.Filter):
@@ -53,8 +63,10 @@ def _caused_by(exc: BaseException | None, kinds: tuple[type[BaseException], ...]
     return False
 
 
-def quiet_handshake_failures() -> None:
-    """Install :class:`HandshakeNoiseFilter` on the websockets server logger (once)."""
+def quiet_websocket_noise() -> None:
+    """Install :class:`HandshakeNoiseFilter` on the websockets server logger (once) and ignore
+    viser's warning for messages to a closed connection."""
     logger = logging.getLogger(HANDSHAKE_LOGGER)
     if not any(isinstance(f, HandshakeNoiseFilter) for f in logger.filters):
         logger.addFilter(HandshakeNoiseFilter())
+    warnings.filterwarnings("ignore", message=CLOSED_CONNECTION_WARNING, category=UserWarning)

@@ -352,9 +352,9 @@ def register(app: typer.Typer) -> None:
                     f"the browser replay is not available in this installation ({exc}); "
                     "use --execute to run the waypoints on the simulator"
                 ) from None
-            from teachapp.cli.handshake_noise import quiet_handshake_failures
+            from teachapp.cli.handshake_noise import quiet_websocket_noise
 
-            quiet_handshake_failures()
+            quiet_websocket_noise()
             serve_replay(file, host=host, port=port)
             return
         from teachapp.program.execute import execute_recording

@@ -100,10 +100,10 @@ def register(app: typer.Typer) -> None:
 
         Example: teachapp serve --port 8080 --recordings recordings/
         """
-        from teachapp.cli.handshake_noise import quiet_handshake_failures
+        from teachapp.cli.handshake_noise import quiet_websocket_noise
         from teachapp.webapp.serve import serve as run
 
-        quiet_handshake_failures()  # a port scan is no traceback in the operator's terminal
+        quiet_websocket_noise()  # a port scan is no traceback in the operator's terminal
         factory, robot_text, notice = robot_factory(
             robot, ur_host, payload_kg, mir_host, mir_port, enable_input
         )
