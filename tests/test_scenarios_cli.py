@@ -77,3 +77,17 @@ def test_simulate_rosbag2_writes_a_bag_rosbags_opens(tmp_path: Path) -> None:
     with BagReader(out.parent) as reader:
         counts = {c.topic: c.msgcount for c in reader.connections}
     assert counts["/joint_states"] == n_ticks > 0
+
+
+def test_simulate_without_out_makes_the_recordings_folder_and_never_overwrites(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """In a folder with no recordings/ (a fresh directory): `simulate wrist` makes it and writes
+    recordings/wrist.mcap; a second run takes a fresh name instead of replacing the first."""
+    monkeypatch.chdir(tmp_path)
+    assert main(["simulate", "wrist"]) == 0
+    assert main(["simulate", "wrist"]) == 0
+    written = sorted(p.name for p in (tmp_path / "recordings").iterdir())
+    assert written == ["wrist-1.mcap", "wrist.mcap"]
+    assert len(load_recording(tmp_path / "recordings" / "wrist.mcap").ticks) > 0
+    assert "wrote " in capsys.readouterr().out

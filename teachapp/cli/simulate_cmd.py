@@ -30,6 +30,9 @@ if TYPE_CHECKING:
     from teachapp.control.params import ControllerParams
     from teachapp.kinematics.mobile_manipulator import RobotDescription
 
+DEFAULT_RECORDINGS = Path("recordings")
+"""Where ``simulate`` writes without ``--out`` (relative to the working directory; made if
+missing)."""
 _SCENARIO_HELP = "straight-pull, straight-push, curved-pull, elbow, wrist or pick-place."
 
 
@@ -43,7 +46,8 @@ def register(app: typer.Typer) -> None:
             None,
             "--out",
             help="Recording to write (FILE.mcap; never overwritten). "
-            "Default: recordings/SCENARIO.mcap (a fresh name if taken).",
+            "Default: recordings/SCENARIO.mcap (the folder made if missing; a fresh name if "
+            "taken).",
         ),
         no_guards: bool = typer.Option(
             False, "--no-guards", help="Turn the elbow and wrist guards off (Fig. 8b, 10b)."
@@ -86,11 +90,13 @@ def register(app: typer.Typer) -> None:
         base_params = load_params(params) if params is not None else ControllerParams()
         run_params = scenario_params(base_params, guards=not no_guards)
         suffix = "-noguards" if no_guards else ""
-        path = (
-            out if out is not None else safe_recording_path(Path("recordings"), scenario + suffix)
-        )
-        if out is not None and (out.exists() or out.is_symlink()):
+        if out is None:  # the default folder is made as `serve` makes its own
+            DEFAULT_RECORDINGS.mkdir(parents=True, exist_ok=True)
+            path = safe_recording_path(DEFAULT_RECORDINGS, scenario + suffix)
+        elif out.exists() or out.is_symlink():
             raise InvalidInputError(f"{out} exists; a recording is never overwritten")
+        else:
+            path = out
         info = SCENARIOS[scenario]
         setup = info.build(desc)
         part_mass_kg = setup.part_mass_kg
