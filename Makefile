@@ -54,14 +54,16 @@ typecheck: $(STAMP)
 layers: $(STAMP)
 	$(BIN)/lint-imports
 
-# Three phases: the suite on two workers (pytest-xdist; a module's tests stay on one worker:
-# tests/conftest.py), then the robot-emulator tests on three workers (`--dist load`: they keep
-# real-time deadlines such as the UR's 40 ms watchdog but mostly wait on the emulated robots'
-# clocks, under one core of CPU in all), then the browser tests alone (Chromium draws in
-# software). `pytest tests/test_x.py` runs any part on its own, serially.
+# Four phases: the suite on two workers (pytest-xdist; a module's tests stay on one worker:
+# tests/conftest.py); the robot-emulator tests on three workers (`--dist load`: they keep
+# real-time deadlines but mostly wait on the emulated robots' clocks, under one core of CPU in
+# all); the three that hold the UR's 40 ms watchdog to its own rule, alone (`strict_timing`);
+# the browser tests alone (Chromium draws in software). `pytest tests/test_x.py` runs any part
+# on its own, serially.
 pytest: $(STAMP) browser-deps $(NODE_STAMP)
 	$(BIN)/python -m pytest -q -n 2 --dist loadgroup -m "not realtime and not browser"
-	$(BIN)/python -m pytest -q -n 3 --dist load -m realtime
+	$(BIN)/python -m pytest -q -n 3 --dist load -m "realtime and not strict_timing"
+	$(BIN)/python -m pytest -q -m strict_timing
 	$(BIN)/python -m pytest -q -m browser
 
 test: lint typecheck layers pytest

@@ -15,7 +15,8 @@
   run on one worker, so its module fixtures (a server, a browser) are set up once. The
   ``realtime`` modules run in a second phase on three workers test by test (``--dist load``:
   they have no module fixtures, and their time is mostly waiting on an emulated robot's
-  clock), the ``browser`` modules in a third, serially.
+  clock), except the ``strict_timing`` tests (the UR watchdog at UR's own rule), which run in
+  a third alone; the ``browser`` modules in a fourth, serially.
 - SIGINT is delivered as usual even when the suite was started as a shell's background job
   (which starts with SIGINT ignored and would pass that on to every child): the tests that
   stop ``teachapp serve`` with Ctrl-C's signal need it.

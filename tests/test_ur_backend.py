@@ -162,6 +162,7 @@ def test_hand_wrench_reads_as_the_simulator_reads_it() -> None:
     np.testing.assert_allclose(got, sim.read_state().wrench_sensor, atol=1e-9)
 
 
+@pytest.mark.strict_timing
 def test_watchdog_stops_the_arm_when_teachapp_stops_commanding() -> None:
     """teachapp hanging (no command after moving): the emulator's watchdog stops the program
     within its period, the arm comes to rest and the backend reports the program stopped."""

@@ -131,6 +131,7 @@ def test_speed_over_the_joint_limit_is_a_protective_stop() -> None:
             rx.disconnect()
 
 
+@pytest.mark.strict_timing
 def test_watchdog_stops_the_arm_when_commands_stop() -> None:
     """setWatchdog(25 Hz), speedJ fed, then nothing: the emulator stops the program (all
     watchdogs removed) and the arm comes to rest."""

@@ -30,6 +30,7 @@ WATCHDOG_HZ = 25.0  # [Hz] URSetup's default
 EMULATOR_STEP_S = 0.002  # [s] the UR emulator checks its watchdog once per 500 Hz step
 
 
+@pytest.mark.strict_timing
 def test_sigkill_mid_motion_stops_the_arm_by_watchdog_and_the_base_by_its_timeout(
     tmp_path: Path,
 ) -> None:
