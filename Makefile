@@ -8,7 +8,7 @@ BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 NODE_STAMP := node_modules/.installed
 
-.PHONY: run test lint typecheck layers pytest bench browser-deps node-deps clean
+.PHONY: run test test-lowest lint typecheck layers pytest bench browser-deps node-deps clean
 
 $(STAMP): pyproject.toml
 	@test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -68,8 +68,18 @@ pytest: $(STAMP) browser-deps $(NODE_STAMP)
 
 test: lint typecheck layers pytest
 
+# The same checks with every direct dependency at its lower bound in pyproject.toml (uv's
+# lowest-direct resolution, in .venv-lowest): a lower bound is a version the suite passed with.
+LOWEST := .venv-lowest
+test-lowest:
+	@test -x $(LOWEST)/bin/python || $(PYTHON) -m venv $(LOWEST)
+	$(LOWEST)/bin/python -m pip install --quiet --upgrade pip uv
+	$(LOWEST)/bin/uv pip install --quiet --python $(LOWEST)/bin/python --resolution lowest-direct -e '.[dev]'
+	@touch $(LOWEST)/.installed
+	$(MAKE) VENV=$(LOWEST) lint typecheck layers pytest
+
 bench: $(STAMP)
 	$(BIN)/teachapp bench all
 
 clean:
-	rm -rf $(VENV) build *.egg-info .pytest_cache .mypy_cache .ruff_cache node_modules
+	rm -rf $(VENV) .venv-lowest build *.egg-info .pytest_cache .mypy_cache .ruff_cache node_modules

@@ -6,6 +6,7 @@ the other browser tests, these skip locally without Chromium and FAIL under ``CI
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import pytest
@@ -70,10 +71,24 @@ def press(page: Any, name: str) -> None:
 
 def choose(page: Any, handle: Any, option: str) -> None:
     """Pick ``option`` in a dropdown (Mantine's Select, whose input carries the handle's id):
-    focus it, open it with the arrow key, click the option."""
-    page.locator(f'[id="{handle._impl.uuid}"]').focus(timeout=SLOW_MS)
-    page.keyboard.press("ArrowDown")
-    page.get_by_role("option", name=option, exact=True).dispatch_event("click", timeout=SLOW_MS)
+    focus it, open it with the arrow key, click the option. The panel's update after the last
+    edit can replace the input between the focus and the key, and the list then never opens
+    (a run at the lowest dependency versions waited 180 s for it): focus and key again until
+    the option is there."""
+    from playwright.sync_api import TimeoutError as PlaywrightTimeout
+
+    target = page.get_by_role("option", name=option, exact=True)
+    t_end = time.monotonic() + SLOW_MS / 1000
+    while True:
+        page.locator(f'[id="{handle._impl.uuid}"]').focus(timeout=SLOW_MS)
+        page.keyboard.press("ArrowDown")
+        try:
+            target.wait_for(state="attached", timeout=10_000)
+            break
+        except PlaywrightTimeout:
+            if time.monotonic() > t_end:
+                raise
+    target.dispatch_event("click", timeout=SLOW_MS)
 
 
 def step_kinds(ts: TeachServer) -> list[str]:
