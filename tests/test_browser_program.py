@@ -71,10 +71,10 @@ def press(page: Any, name: str) -> None:
 
 def choose(page: Any, handle: Any, option: str) -> None:
     """Pick ``option`` in a dropdown (Mantine's Select, whose input carries the handle's id):
-    focus it, open it with the arrow key, click the option. The panel's update after the last
-    edit can replace the input between the focus and the key, and the list then never opens
-    (a run at the lowest dependency versions waited 180 s for it): focus and key again until
-    the option is there."""
+    focus it, open it with the arrow key, click the option. The server's last edit may enable
+    the dropdown (a move step selected after an action step) after the page took the focus and
+    the key: a disabled input opens no list (a run at the lowest dependency versions waited
+    180 s for it). So: focus and key again until the option is there."""
     from playwright.sync_api import TimeoutError as PlaywrightTimeout
 
     target = page.get_by_role("option", name=option, exact=True)
