@@ -79,7 +79,8 @@ class _Oracle:
         jac = pin.getFrameJacobian(
             self.model, self.data, self.flange_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
         )
-        return float(np.linalg.det(jac))
+        with np.errstate(divide="ignore"):  # an exactly singular pose: LAPACK's LU meets a 0
+            return float(np.linalg.det(jac))
 
 
 _ORACLES = {name: _Oracle(desc) for name, desc in _DESCS.items()}

@@ -199,11 +199,13 @@ def singularity_report(arm: ArmModel, q_rad: Array) -> SingularityReport:
     shoulder = shoulder_metric_m(arm, q)
     p56 = frames[5][:3, 3]
     flange = frames[6][:3, 3]
+    with np.errstate(divide="ignore"):  # LAPACK's LU meets an exact 0 on some singular poses
+        det_j = float(np.linalg.det(jac))
     return SingularityReport(
         elbow=elbow,
         wrist=wrist,
         shoulder=shoulder,
-        det_j=float(np.linalg.det(jac)),
+        det_j=det_j,
         manipulability=float(np.prod(sv)),
         sigma_min=float(sv[-1]),
         nearest=nearest_singularity(elbow, wrist, shoulder, shoulder_scale_m(arm)),
