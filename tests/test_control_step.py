@@ -135,12 +135,26 @@ def test_spring_points_back_into_the_ring_and_moves_the_ee_back(q: np.ndarray) -
     np.testing.assert_allclose(v_ee, B_INV @ diag.wrench_spring_base, atol=1e-9)
 
 
+def _in_wrist_zone(q5_rad: float) -> float:
+    """q5 ∈ (−π, π) moved into the wrist guard's zone, |q5| < 0.6 or > 2.45 rad (outside its
+    band), but at least 0.05 rad from the singularity, where J is too ill-conditioned to
+    solve: drawn there instead of filtered (random poses filtered by the guard and the
+    condition number failed Hypothesis's filter_too_much health check in a local run)."""
+    t = abs(q5_rad) / math.pi  # [0, 1)
+    if t < 0.5:
+        size = 0.05 + (0.6 - 0.05) * (t / 0.5)
+    else:
+        size = 2.45 + (math.pi - 0.05 - 2.45) * ((t - 0.5) / 0.5)
+    return math.copysign(size, q5_rad if q5_rad != 0 else 1.0)
+
+
 @settings(max_examples=80)
 @given(poses)
 def test_wrist_guard_alone_moves_joint_5_alone_toward_its_band(q: np.ndarray) -> None:
     """J⁻¹ B_ur⁻¹ w̃_q5 = q̇5* e5 with q̇5* pushing q5 back into its band (§3.7)."""
     q = q.copy()
     q[2] = math.copysign(max(abs(q[2]), 1.3), q[2] if q[2] != 0 else 1.0)  # elbow guard off
+    q[4] = _in_wrist_zone(q[4])
     assume(well_conditioned(q))
     kin = KIN.update(q)
     g = gains(elbow_guard=False)
