@@ -103,7 +103,7 @@ def register(app: typer.Typer) -> None:
         from teachapp.cli.handshake_noise import quiet_websocket_noise
         from teachapp.webapp.serve import serve as run
 
-        quiet_websocket_noise()  # a port scan is no traceback in the operator's terminal
+        quiet_websocket_noise()  # no traceback for a port scan, no warning for a page closed early
         factory, robot_text, notice = robot_factory(
             robot, ur_host, payload_kg, mir_host, mir_port, enable_input
         )
