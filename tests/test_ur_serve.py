@@ -65,3 +65,83 @@ def test_serve_robot_ur_without_host_is_one_line_and_exit_2() -> None:
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "--ur-host" in lines[0], proc.stderr
+
+
+def _changes(emu: object) -> list[str]:
+    """The emulator's output switches and payload settings, in order."""
+    lines: list[str] = emu.lines  # type: ignore[attr-defined]
+    return [
+        line.split("] ", 1)[1]
+        for line in lines
+        if "] digital output" in line or "] set_payload" in line
+    ]
+
+
+def _wait_gripper(ts: object, closed: bool) -> None:
+    """Until the loop's ticks read the gripper ``closed`` (the UR's reported tool output)."""
+    deadline = time.monotonic() + 30.0
+    while ts.session.last_tick().gripper_closed is not closed:  # type: ignore[attr-defined]
+        assert time.monotonic() < deadline, f"the gripper never read closed={closed}"
+        time.sleep(0.02)
+
+
+def test_serve_on_the_ur_drives_the_gripper_output_and_the_payload_follows_the_part(
+    tmp_path: Path,
+) -> None:
+    """`serve --robot ur --gripper-tool-output 0` (its URSetup): a part mass declared with the
+    gripper open changes nothing on the robot; G closes it: tool output 0 goes high and the
+    UR's payload includes the part; a new mass while closed is set at once; G opens it: the
+    output goes low and the payload drops the part. The loop's ticks read the gripper from the
+    UR's reported output, and nothing halts."""
+    with ur_emulator() as emu:
+        setup = URSetup(host=emu.host, digital_outputs=True, gripper_tool_output=0)
+        ts = start_teach_server(
+            desc=RobotDescription.named("ur10e"),
+            port=0,
+            recordings_dir=tmp_path,
+            token=None,
+            backend_factory=partial(ur_backend, setup),
+        )
+        try:
+            ts.session.set_part_mass(1.5)
+            assert _changes(emu) == []  # open: the robot's payload stays as it is
+            ts.session.toggle_gripper("grip")
+            _wait_gripper(ts, True)
+            ts.session.set_part_mass(2.0)
+            assert emu.wait_for("set_payload(2, [0, 0, 0])")
+            ts.session.toggle_gripper("release")
+            _wait_gripper(ts, False)
+            assert emu.wait_for("set_payload(0, [0, 0, 0])")
+            tick = ts.session.last_tick()
+            assert not tick.protective_stop and ts.session.error is None
+        finally:
+            ts.close()
+    # Each G switches the output over ur_rtde's IO connection and sets the payload over the
+    # control script's: the emulator may take either first (a few milliseconds apart).
+    changes = _changes(emu)
+    assert len(changes) == 5, changes
+    assert sorted(changes[:2]) == ["digital output tool 0 = 1", "set_payload(1.5, [0, 0, 0])"]
+    assert changes[2] == "set_payload(2, [0, 0, 0])"  # declared again while the part is held
+    assert sorted(changes[3:]) == ["digital output tool 0 = 0", "set_payload(0, [0, 0, 0])"]
+
+
+def test_serve_gripper_options_need_the_ur_and_a_tool_output() -> None:
+    """--gripper-tool-output and --outputs on the simulator, a tool output that is not 0 or 1,
+    a close level that is not 0 or 1: one line on stderr, exit 2, before anything starts."""
+    cases = [
+        (["--gripper-tool-output", "0"], "need --robot ur"),
+        (["--outputs"], "need --robot ur"),
+        (["--robot", "ur", "--ur-host", "127.0.0.1", "--gripper-tool-output", "2"], "0 or 1"),
+        (["--robot", "ur", "--ur-host", "127.0.0.1", "--gripper-close-level", "5"], "0 or 1"),
+    ]
+    for args, says in cases:
+        proc = subprocess.run(
+            [sys.executable, "-m", "teachapp", "serve", "--port", "0", *args],
+            capture_output=True,
+            text=True,
+            timeout=120,
+            cwd=REPO,
+        )
+        assert proc.returncode == 2, (args, proc.stdout, proc.stderr)
+        (line,) = proc.stderr.splitlines()
+        assert line.startswith("teachapp: error: ") and says in line, (args, line)

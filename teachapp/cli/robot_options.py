@@ -33,6 +33,22 @@ ENABLE_INPUT: Any = typer.Option(
     "for the robot to move (hand guiding, a program run); without it a warning is shown.",
 )
 
+OUTPUTS: Any = typer.Option(
+    False,
+    "--outputs",
+    help="Open the UR's digital outputs (ur_rtde's IO interface), so that a program run from "
+    "the page switches them.",
+)
+GRIPPER_TOOL_OUTPUT: Any = typer.Option(
+    None,
+    "--gripper-tool-output",
+    help="The UR tool output (0 or 1) that drives the gripper: G and a program's gripper steps "
+    "switch it, and the UR's payload follows the declared part mass (implies --outputs).",
+)
+GRIPPER_CLOSE_LEVEL: Any = typer.Option(
+    1, "--gripper-close-level", help="The level (0 or 1) of that output that closes the gripper."
+)
+
 NO_ENABLE_INPUT_WARNING = (
     "⚠ no enabling input: hand guiding moves the robot whenever the force-torque sensor "
     "measures a force (wire an enabling device to a digital input and pass --enable-input N)"
@@ -75,11 +91,22 @@ def robot_factory(
     mir_host: str | None,
     mir_port: int,
     enable_input: int | None = None,
+    *,
+    outputs: bool = False,
+    gripper_tool_output: int | None = None,
+    gripper_close_level: int = 1,
 ) -> tuple[Any, str | None, str]:
     """``serve``'s (backend_factory, text, notice for the page) of ``--robot``; (None, None, "")
     for the simulator."""
     check_robot_options(robot, ur_host, mir_host, mir_port, enable_input)
+    if gripper_close_level not in (0, 1):
+        raise InvalidInputError(f"--gripper-close-level {gripper_close_level}: 0 or 1")
     if robot == "sim":
+        if outputs or gripper_tool_output is not None:
+            raise InvalidInputError(
+                "--outputs and --gripper-tool-output need --robot ur (the simulator's gripper "
+                "and outputs need no option)"
+            )
         return None, None, ""
     assert ur_host is not None
     from functools import partial
@@ -87,15 +114,27 @@ def robot_factory(
     from teachapp.robot.ur.backend import ur_backend
     from teachapp.robot.ur.setup import URSetup
 
-    setup = URSetup(host=ur_host, payload_kg=payload_kg, enable_input=enable_input)
+    setup = URSetup(
+        host=ur_host,
+        payload_kg=payload_kg,
+        enable_input=enable_input,
+        digital_outputs=outputs or gripper_tool_output is not None,
+        gripper_tool_output=gripper_tool_output,
+        gripper_close_value=bool(gripper_close_level),
+    )
     if enable_input is None:
         notice = NO_ENABLE_INPUT_WARNING
     else:
         notice = f"enabling input: digital input {enable_input} (hold it to move the robot)"
+    io = ""
+    if gripper_tool_output is not None:
+        io = f", gripper on tool output {gripper_tool_output} (closed at {gripper_close_level})"
+    elif outputs:
+        io = ", digital outputs open"
     if mir_host is None:
-        text = f"the UR at {ur_host} (fixed base: zones and springs off)"
+        text = f"the UR at {ur_host} (fixed base: zones and springs off){io}"
         return partial(ur_backend, setup), text, "fixed base · " + notice
     from teachapp.robot.ur.backend import ur_mir_backend
 
-    text = f"the UR at {ur_host} on the MiR at {mir_host}:{mir_port}"
+    text = f"the UR at {ur_host} on the MiR at {mir_host}:{mir_port}{io}"
     return partial(ur_mir_backend, setup, mir_host, mir_port), text, "UR on MiR · " + notice

@@ -21,8 +21,11 @@ import typer
 
 from teachapp.cli.robot_options import (
     ENABLE_INPUT,
+    GRIPPER_CLOSE_LEVEL,
+    GRIPPER_TOOL_OUTPUT,
     MIR_HOST,
     MIR_PORT,
+    OUTPUTS,
     UR_HOST,
     robot_factory,
 )
@@ -85,6 +88,9 @@ def register(app: typer.Typer) -> None:
         mir_host: str | None = MIR_HOST,
         mir_port: int = MIR_PORT,
         enable_input: int | None = ENABLE_INPUT,
+        outputs: bool = OUTPUTS,
+        gripper_tool_output: int | None = GRIPPER_TOOL_OUTPUT,
+        gripper_close_level: int = GRIPPER_CLOSE_LEVEL,
         record: str | None = typer.Option(
             None,
             "--record",
@@ -105,7 +111,15 @@ def register(app: typer.Typer) -> None:
 
         quiet_websocket_noise()  # no traceback for a port scan, no warning for a page closed early
         factory, robot_text, notice = robot_factory(
-            robot, ur_host, payload_kg, mir_host, mir_port, enable_input
+            robot,
+            ur_host,
+            payload_kg,
+            mir_host,
+            mir_port,
+            enable_input,
+            outputs=outputs,
+            gripper_tool_output=gripper_tool_output,
+            gripper_close_level=gripper_close_level,
         )
         if record is not None and not record.strip():
             from teachapp.errors import InvalidInputError

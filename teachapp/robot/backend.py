@@ -149,6 +149,12 @@ class RobotBackend(ABC):
         """Set tool or cabinet digital output ``index``; RobotError where teachapp cannot."""
         raise RobotError(f"{type(self).__name__} cannot set {target} digital outputs")
 
+    def set_part_mass(self, mass_kg: float) -> None:
+        """The mass of the part the gripper picks [kg], declared by the operator: a robot with a
+        payload setting of its own (a UR) includes it while the gripper holds the part. Nothing
+        here (the simulator's part has its own mass; the loop compensates the declared one)."""
+        return None
+
     def part_position_world(self) -> NDArray[np.float64] | None:
         """Where the part the gripper picks up is, in Σ_W [m], if this backend knows (the
         simulator's :class:`~teachapp.robot.sim.SimPart`); None: no part it knows of."""
@@ -190,6 +196,9 @@ class WrappedBackend(RobotBackend):
 
     def set_digital_output(self, target: str, index: int, value: bool) -> None:
         self.inner.set_digital_output(target, index, value)
+
+    def set_part_mass(self, mass_kg: float) -> None:
+        self.inner.set_part_mass(mass_kg)
 
     def part_position_world(self) -> NDArray[np.float64] | None:
         return self.inner.part_position_world()

@@ -423,6 +423,7 @@ class ControlLoop:
         mass = float(mass_kg)
         if not (math.isfinite(mass) and 0.0 <= mass <= MAX_PART_MASS_KG):
             raise ValueError(f"part mass must be in [0, {MAX_PART_MASS_KG:g}] kg, not {mass_kg}")
+        self.backend.set_part_mass(mass)  # a UR's own payload setting (RobotError: unchanged)
         self.part_mass_kg = mass
         if self._held_mass_kg > 0.0 or self._gripper_closed():
             self._held_mass_kg = mass

@@ -153,6 +153,11 @@ class URBackend(RobotBackend):
         self._rx: Any = None
         self._ctl: Any = None
         self._io: Any = None
+        self._part_mass_kg = float(setup.part_mass_kg)
+        """The part's mass [kg]: :attr:`URSetup.part_mass_kg`, or what :meth:`set_part_mass`
+        declared since."""
+        self._payload_part_kg = 0.0
+        """The part mass the robot's payload setting includes now [kg] (set by teachapp)."""
         self._output_bits = 0
         """``actual_digital_output_bits`` at the last read_state."""
         self._expected_outputs: dict[int, tuple[bool, float, str]] = {}
@@ -327,15 +332,30 @@ class URBackend(RobotBackend):
     def set_gripper(self, closed: bool) -> None:
         """Close (True) or open the gripper: its tool output (:attr:`URSetup.gripper_tool_output`)
         at :attr:`URSetup.gripper_close_value` or the other level; with a part
-        (:attr:`URSetup.part_mass_kg`) the robot's payload then includes it while closed."""
+        (:attr:`URSetup.part_mass_kg`, or :meth:`set_part_mass`) the robot's payload then
+        includes it while closed."""
         setup = self.setup
         k = setup.gripper_tool_output
         if k is None:
-            raise RobotError("the UR backend has no gripper output (URSetup.gripper_tool_output)")
+            raise RobotError(
+                "the UR backend has no gripper output (URSetup.gripper_tool_output; "
+                "`serve --gripper-tool-output N`)"
+            )
         level = setup.gripper_close_value if closed else not setup.gripper_close_value
         self.set_digital_output("tool", k, level)
-        if setup.part_mass_kg > 0.0:
-            self.set_payload(setup.payload_kg + (setup.part_mass_kg if closed else 0.0))
+        if self._part_mass_kg > 0.0 or self._payload_part_kg > 0.0:
+            part = self._part_mass_kg if closed else 0.0
+            self.set_payload(setup.payload_kg + part)
+            self._payload_part_kg = part
+
+    def set_part_mass(self, mass_kg: float) -> None:
+        """Declare the part's mass [kg] (the page's *Part mass*): the robot's payload includes
+        it from the next gripper close on, and at once while the gripper reads closed."""
+        self._part_mass_kg = float(mass_kg)
+        if self._ctl is not None and self._gripper_reads_closed():
+            if self._part_mass_kg != self._payload_part_kg:
+                self.set_payload(self.setup.payload_kg + self._part_mass_kg)
+                self._payload_part_kg = self._part_mass_kg
 
     def set_payload(self, mass_kg: float) -> None:
         """The robot's payload setting: ``mass_kg`` [kg] at :attr:`URSetup.payload_cog_flange_m`
