@@ -127,12 +127,14 @@ def test_serve_on_the_ur_drives_the_gripper_output_and_the_payload_follows_the_p
 
 def test_serve_gripper_options_need_the_ur_and_a_tool_output() -> None:
     """--gripper-tool-output and --outputs on the simulator, a tool output that is not 0 or 1,
-    a close level that is not 0 or 1: one line on stderr, exit 2, before anything starts."""
+    a close level that is not 0 or 1 or comes without a tool output: one line on stderr, exit
+    2, before anything starts."""
     cases = [
         (["--gripper-tool-output", "0"], "need --robot ur"),
         (["--outputs"], "need --robot ur"),
         (["--robot", "ur", "--ur-host", "127.0.0.1", "--gripper-tool-output", "2"], "0 or 1"),
         (["--robot", "ur", "--ur-host", "127.0.0.1", "--gripper-close-level", "5"], "0 or 1"),
+        (["--robot", "ur", "--ur-host", "127.0.0.1", "--gripper-close-level", "0"], "needs"),
     ]
     for args, says in cases:
         proc = subprocess.run(

@@ -46,7 +46,9 @@ GRIPPER_TOOL_OUTPUT: Any = typer.Option(
     "switch it, and the UR's payload follows the declared part mass (implies --outputs).",
 )
 GRIPPER_CLOSE_LEVEL: Any = typer.Option(
-    1, "--gripper-close-level", help="The level (0 or 1) of that output that closes the gripper."
+    None,
+    "--gripper-close-level",
+    help="The level (0 or 1) of --gripper-tool-output that closes the gripper (default 1).",
 )
 
 NO_ENABLE_INPUT_WARNING = (
@@ -94,13 +96,17 @@ def robot_factory(
     *,
     outputs: bool = False,
     gripper_tool_output: int | None = None,
-    gripper_close_level: int = 1,
+    gripper_close_level: int | None = None,
 ) -> tuple[Any, str | None, str]:
     """``serve``'s (backend_factory, text, notice for the page) of ``--robot``; (None, None, "")
     for the simulator."""
     check_robot_options(robot, ur_host, mir_host, mir_port, enable_input)
-    if gripper_close_level not in (0, 1):
-        raise InvalidInputError(f"--gripper-close-level {gripper_close_level}: 0 or 1")
+    if gripper_close_level is not None:
+        if gripper_close_level not in (0, 1):
+            raise InvalidInputError(f"--gripper-close-level {gripper_close_level}: 0 or 1")
+        if gripper_tool_output is None:
+            raise InvalidInputError("--gripper-close-level needs --gripper-tool-output")
+    close_level = 1 if gripper_close_level is None else gripper_close_level
     if robot == "sim":
         if outputs or gripper_tool_output is not None:
             raise InvalidInputError(
@@ -120,7 +126,7 @@ def robot_factory(
         enable_input=enable_input,
         digital_outputs=outputs or gripper_tool_output is not None,
         gripper_tool_output=gripper_tool_output,
-        gripper_close_value=bool(gripper_close_level),
+        gripper_close_value=bool(close_level),
     )
     if enable_input is None:
         notice = NO_ENABLE_INPUT_WARNING
@@ -128,7 +134,7 @@ def robot_factory(
         notice = f"enabling input: digital input {enable_input} (hold it to move the robot)"
     io = ""
     if gripper_tool_output is not None:
-        io = f", gripper on tool output {gripper_tool_output} (closed at {gripper_close_level})"
+        io = f", gripper on tool output {gripper_tool_output} (closed at {close_level})"
     elif outputs:
         io = ", digital outputs open"
     if mir_host is None:

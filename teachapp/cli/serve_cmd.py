@@ -90,7 +90,7 @@ def register(app: typer.Typer) -> None:
         enable_input: int | None = ENABLE_INPUT,
         outputs: bool = OUTPUTS,
         gripper_tool_output: int | None = GRIPPER_TOOL_OUTPUT,
-        gripper_close_level: int = GRIPPER_CLOSE_LEVEL,
+        gripper_close_level: int | None = GRIPPER_CLOSE_LEVEL,
         record: str | None = typer.Option(
             None,
             "--record",

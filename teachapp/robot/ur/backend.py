@@ -351,11 +351,11 @@ class URBackend(RobotBackend):
     def set_part_mass(self, mass_kg: float) -> None:
         """Declare the part's mass [kg] (the page's *Part mass*): the robot's payload includes
         it from the next gripper close on, and at once while the gripper reads closed."""
-        self._part_mass_kg = float(mass_kg)
-        if self._ctl is not None and self._gripper_reads_closed():
-            if self._part_mass_kg != self._payload_part_kg:
-                self.set_payload(self.setup.payload_kg + self._part_mass_kg)
-                self._payload_part_kg = self._part_mass_kg
+        mass = float(mass_kg)
+        if self._ctl is not None and self._gripper_reads_closed() and mass != self._payload_part_kg:
+            self.set_payload(self.setup.payload_kg + mass)  # RobotError: nothing changed
+            self._payload_part_kg = mass
+        self._part_mass_kg = mass
 
     def set_payload(self, mass_kg: float) -> None:
         """The robot's payload setting: ``mass_kg`` [kg] at :attr:`URSetup.payload_cog_flange_m`
