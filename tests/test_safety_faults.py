@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import errno
 import math
+import time
 
 import numpy as np
 import pytest
@@ -234,6 +235,12 @@ def test_full_disk_keeps_what_was_recorded(tmp_path, monkeypatch) -> None:
     )
     loop.start()
     produced = [loop.tick().t_ns for _ in range(3000)]  # 6 s: far more than 60 kB
+    # The writer thread lags the loop on a busy machine: go on ticking until it has met the full
+    # disk (the deadline only bounds a hang), then a little longer, to see the loop keep going.
+    deadline = time.monotonic() + 60.0  # [s]
+    while rec.error is None and time.monotonic() < deadline:
+        produced.extend(loop.tick().t_ns for _ in range(100))
+    produced.extend(loop.tick().t_ns for _ in range(100))
     assert disks and disks[0].written == budget, "the disk never filled up"
     assert isinstance(rec.error, OSError) and rec.error.errno == errno.ENOSPC
     with pytest.raises(RecordingError, match="recover"):
