@@ -134,8 +134,11 @@ def test_edit_save_and_open_again_in_the_browser(editor: tuple[TeachServer, Any]
 
     press(page, "Delete")  # an edit not saved: Open reads the file again
     wait_until(lambda: len(step_kinds(ts)) == 3, 30.0, "the unsaved delete")
-    press(page, "Open")
     listing = page.locator("#teachapp-program")
+    # The page's listing follows the server's a moment later: until it shows three steps, a
+    # listing of four is the one from before the delete, not the one Open brings back.
+    wait_until(lambda: listing.locator("[data-step]").count() == 3, 30.0, "the page's delete")
+    press(page, "Open")
+    wait_until(lambda: panel.program == saved, 30.0, "the saved program to open again")
     listing.get_by_text("linear 0.25 m/s").wait_for(timeout=SLOW_MS)
     wait_until(lambda: listing.locator("[data-step]").count() == 4, 30.0, "the saved listing")
-    assert panel.program == saved
