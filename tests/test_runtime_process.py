@@ -125,8 +125,9 @@ def test_server_frozen_hand_released_and_robot_halted(tmp_path: Path) -> None:
 
 def test_control_process_killed_calls_fail_and_part_file_remains(tmp_path: Path) -> None:
     """The control process dies (SIGKILL): calls raise :class:`RobotError` instead of hanging,
-    :attr:`TeachSession.error` says it ended, closing does not raise, and the recording it was
-    writing stays as ``.part`` with the data of before the crash (``teachapp recover``)."""
+    :attr:`TeachSession.error` says it ended and by which signal, closing does not raise, and
+    the recording it was writing stays as ``.part`` with the data of before the crash
+    (``teachapp recover``)."""
     from teachapp.recording.recover import recover
 
     session = TeachSession(RobotDescription(), serve_default_params(), recordings_dir=tmp_path)
@@ -140,7 +141,7 @@ def test_control_process_killed_calls_fail_and_part_file_remains(tmp_path: Path)
         t_end = time.monotonic() + 30.0
         while session.error is None and time.monotonic() < t_end:
             time.sleep(0.01)
-        assert session.error is not None and "ended" in session.error
+        assert session.error == "the control process ended (killed by SIGKILL)"
         with pytest.raises(RobotError):
             session.mark_waypoint("lost")
     finally:
@@ -245,4 +246,5 @@ def test_serve_exits_with_a_clear_line_when_control_dies(tmp_path: Path) -> None
     assert proc.returncode == 2
     lines = [ln for ln in err.strip().splitlines() if ln.strip()]
     assert len(lines) == 1 and "control stopped" in lines[0], err
+    assert "the control process ended (killed by SIGKILL)" in lines[0], err
     assert "Traceback" not in err

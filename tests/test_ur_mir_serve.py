@@ -27,6 +27,7 @@ from teachapp.robot.ur.backend import ur_mir_backend
 from teachapp.robot.ur.setup import URSetup
 from teachapp.webapp.serve import TeachServer, start_teach_server
 from tests.test_robot_mir import Emulator as MirEmulator
+from tests.test_robot_mir import Observer as MirObserver
 from tests.ur_emulator_helpers import REPO, ur_emulator
 
 # Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
@@ -55,8 +56,9 @@ def _wait_tick(ts: TeachServer, done: Callable[[TickRecord], bool], timeout_s: f
     while True:
         try:
             tick = ts.session.last_tick()
-        except RobotError:  # the control process answers late while ur_rtde blocks (a drop)
-            assert time.monotonic() < deadline
+        except RobotError as exc:  # the control process answers late while ur_rtde blocks
+            assert time.monotonic() < deadline, f"timed out; the last call said: {exc}"
+            time.sleep(0.05)
             continue
         if tick is not None and done(tick):
             return tick
@@ -157,13 +159,30 @@ def test_losing_the_base_connection_halts_the_arm_and_names_the_base(tmp_path: P
         mir.close()
 
 
+CRASHES = ("SIGSEGV", "SIGABRT")
+"""The signals a crash inside a native client library ends a process with."""
+
+
+def _killed(ts: TeachServer) -> str | None:
+    """How the control process ended, if a signal killed it (None while it runs)."""
+    error = ts.session.error or ""
+    return error if "killed by" in error else None
+
+
 def test_losing_the_arm_connection_stops_the_driven_base_and_names_the_arm(
     tmp_path: Path,
 ) -> None:
     """While a pull beyond r_o drives the base, the UR emulator drops every connection: the
-    loop halts, the text names the arm and says the base was stopped too, and the base (still
-    connected) comes to rest at zero twist."""
+    loop halts, the text names the arm and says the base was stopped too, and the base (seen by
+    a second /odom client of its own) comes to rest.
+
+    ur_rtde 1.6.5 can crash the control process after the drop (docs/hardware.md, "A lost
+    connection"): the command that finds the link dead reconnects on the control thread while
+    ur_rtde's own receive thread reconnects too. Then the session must say which signal ended
+    the control process, and the base must come to rest all the same (the MiR's command
+    timeout)."""
     mir = MirEmulator()
+    observer = MirObserver(mir.port)
     try:
         with ur_emulator(
             "--clock",
@@ -174,26 +193,24 @@ def test_losing_the_arm_connection_stops_the_driven_base_and_names_the_arm(
         ) as emu:
             ts = _serve(emu.host, mir.port, tmp_path)
             try:
-                speeds: list[float] = []
-
-                def moving_or_stopped(t: TickRecord) -> bool:
-                    speeds.append(abs(float(t.base_twist_base[0])))
-                    return t.protective_stop
-
-                _wait_tick(ts, moving_or_stopped, 30.0)
-                assert max(speeds) > 0.01, "the pull must drive the base before the drop"
                 arm_lost = f"connection to the UR arm at {emu.host} lost"
                 # Named even if the base looked lost first; the deadline is patience on a
                 # loaded machine (ur_rtde blocks ≈ 1 s reconnecting), not a claim on speed.
-                deadline = time.monotonic() + 30.0
-                while not any(arm_lost in text for text in _stop_texts(ts)):
-                    assert time.monotonic() < deadline, _stop_texts(ts)
+                deadline = time.monotonic() + 60.0
+                while not any(arm_lost in text for text in _stop_texts(ts)) and not _killed(ts):
+                    assert time.monotonic() < deadline, (_stop_texts(ts), ts.session.error)
                     time.sleep(0.05)
-                assert "the base is stopped too" in _stop_texts(ts)[-1]
-                _wait_tick(ts, lambda t: abs(float(t.base_twist_base[0])) < 1e-6, 30.0)
+                if not _killed(ts):
+                    assert "the base is stopped too" in _stop_texts(ts)[-1]
+                speeds = [abs(m["twist"]["twist"]["linear"]["x"]) for m in observer.odom]
+                assert max(speeds) > 0.01, "the pull must drive the base before the drop"
+                observer.wait_at_rest()
+                killed = _killed(ts)
+                assert killed is None or any(f"by {sig})" in killed for sig in CRASHES), killed
             finally:
                 ts.close()
     finally:
+        observer.close()
         mir.close()
 
 

@@ -45,6 +45,7 @@ from __future__ import annotations
 import contextlib
 import itertools
 import multiprocessing
+import signal
 import threading
 from collections.abc import Callable
 from concurrent.futures import Future
@@ -86,6 +87,7 @@ __all__ = [  # re-exported: they were defined here before control_protocol
     "TickStatus",
 ]
 R = TypeVar("R")
+EXIT_WAIT_S = 1.0  # [s] how long a process whose pipe closed is given to be reaped
 
 
 class ControlProcess:
@@ -298,9 +300,7 @@ class ControlProcess:
             except Exception:  # a broken view callback must not stop the replies
                 pass
         if not self._stop.is_set() and self.error is None:
-            proc = self._proc
-            code = proc.exitcode if proc is not None else None
-            self.error = f"the control process ended (exit code {code})"
+            self.error = f"the control process ended ({_how_it_ended(self._proc)})"
         self._fail_pending(self.error or "the control process ended")
 
     def _beat(self) -> None:
@@ -309,6 +309,23 @@ class ControlProcess:
                 self._send(("beat",))
             except RobotError:
                 return
+
+
+def _how_it_ended(proc: Any) -> str:
+    """How a control process whose pipe closed ended: its exit code, or the signal that killed
+    it (a crash in a robot client library is a SIGSEGV or SIGABRT). The pipe closes a moment
+    before the process can be reaped: wait for it briefly."""
+    if proc is None:
+        return "exit code unknown"
+    with contextlib.suppress(AssertionError, OSError, ValueError):
+        proc.join(EXIT_WAIT_S)
+    code = proc.exitcode
+    if code is None:
+        return f"still running {EXIT_WAIT_S:g} s after its pipe closed"
+    if code < 0:
+        with contextlib.suppress(ValueError):
+            return f"killed by {signal.Signals(-code).name}"
+    return f"exit code {code}"
 
 
 def _context() -> Any:
