@@ -182,35 +182,37 @@ def test_losing_the_arm_connection_stops_the_driven_base_and_names_the_arm(
     the control process, and the base must come to rest all the same (the MiR's command
     timeout)."""
     mir = MirEmulator()
-    observer = MirObserver(mir.port)
     try:
-        with ur_emulator(
-            "--clock",
-            "program",
-            "--hand-wrench=-40,0,0,0,0,0@2-60",
-            "--inject",
-            "connection-drop@7",
-        ) as emu:
-            ts = _serve(emu.host, mir.port, tmp_path)
-            try:
-                arm_lost = f"connection to the UR arm at {emu.host} lost"
-                # Named even if the base looked lost first; the deadline is patience on a
-                # loaded machine (ur_rtde blocks ≈ 1 s reconnecting), not a claim on speed.
-                deadline = time.monotonic() + 60.0
-                while not any(arm_lost in text for text in _stop_texts(ts)) and not _killed(ts):
-                    assert time.monotonic() < deadline, (_stop_texts(ts), ts.session.error)
-                    time.sleep(0.05)
-                if not _killed(ts):
-                    assert "the base is stopped too" in _stop_texts(ts)[-1]
-                speeds = [abs(m["twist"]["twist"]["linear"]["x"]) for m in observer.odom]
-                assert max(speeds) > 0.01, "the pull must drive the base before the drop"
-                observer.wait_at_rest()
-                killed = _killed(ts)
-                assert killed is None or any(f"by {sig})" in killed for sig in CRASHES), killed
-            finally:
-                ts.close()
+        observer = MirObserver(mir.port)
+        try:
+            with ur_emulator(
+                "--clock",
+                "program",
+                "--hand-wrench=-40,0,0,0,0,0@2-60",
+                "--inject",
+                "connection-drop@7",
+            ) as emu:
+                ts = _serve(emu.host, mir.port, tmp_path)
+                try:
+                    arm_lost = f"connection to the UR arm at {emu.host} lost"
+                    # Named even if the base looked lost first; the deadline is patience on a
+                    # loaded machine (ur_rtde blocks ≈ 1 s reconnecting), not a claim on speed.
+                    deadline = time.monotonic() + 60.0
+                    while not any(arm_lost in text for text in _stop_texts(ts)) and not _killed(ts):
+                        assert time.monotonic() < deadline, (_stop_texts(ts), ts.session.error)
+                        time.sleep(0.05)
+                    if not _killed(ts):
+                        assert "the base is stopped too" in _stop_texts(ts)[-1]
+                    speeds = [abs(m["twist"]["twist"]["linear"]["x"]) for m in observer.odom]
+                    assert max(speeds) > 0.01, "the pull must drive the base before the drop"
+                    observer.wait_at_rest()
+                    killed = _killed(ts)
+                    assert killed is None or any(f"by {sig})" in killed for sig in CRASHES), killed
+                finally:
+                    ts.close()
+        finally:
+            observer.close()
     finally:
-        observer.close()
         mir.close()
 
 
