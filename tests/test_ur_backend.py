@@ -4,10 +4,13 @@ injected state halting the control loop with nothing resuming, the recovery sequ
 
 from __future__ import annotations
 
+import multiprocessing
 import os
+import signal
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from multiprocessing.connection import Connection
 
 import numpy as np
 import pytest
@@ -196,39 +199,105 @@ EVENTS = [
 HAND_S, EVENT_S = 1.5, 2.0  # [s] on the emulator's clock
 
 
-@pytest.mark.parametrize(("event", "condition"), EVENTS)
+def _halts_and_holds(
+    loop: ControlLoop, backend: URBackend, condition: RobotCondition, log: Callable[[], str]
+) -> None:
+    """The checks of the injected-state tests on a connected loop (``log``: the emulator's
+    output so far, for the messages): the pull moves the arm, the state is reported with its
+    condition, every tick from the first halted one on is halted and the arm stays put."""
+    # The emulator's clock starts when it is ready; connecting takes ~0.1 s of it (idle
+    # machine), so the hand starts pulling well after the tare, and the event comes once the
+    # pull moves the arm; from the first halted tick on (100 ticks at least) every tick is halted.
+    assert t_s(backend.read_state()) < HAND_S, "tared after the hand acted: too slow a start"
+    before = run_loop(loop, EVENT_S - 0.1)
+    assert not before[-1].protective_stop, (backend.read_state().status, log())
+    assert float(np.abs(before[-1].qd_rad_s).max()) > 1e-3, "the pull must move the arm"
+    after = run_loop(loop, EVENT_S + 0.6, wall_s=1.5)
+    state = backend.read_state()
+    assert state.protective_stop
+    assert state.status.condition is condition, state.status
+    first = next(k for k, t in enumerate(after) if t.protective_stop)
+    halted = after[first:]
+    t_halt = halted[0].t_ns * 1e-9
+    wall_end = time.monotonic() + 1.5
+    # 0.6 s of the robot's clock, not a tick count: a loaded machine ticks slower than 500 Hz.
+    while halted[-1].t_ns * 1e-9 < t_halt + 0.6 and time.monotonic() < wall_end:
+        halted.append(loop.tick())
+        time.sleep(0.002)
+    assert all(t.protective_stop for t in halted)  # from the first halted tick on
+    # Past any stop ramp; a lost link's clock stands still: then the last 100 ticks.
+    late = [t for t in halted if t.t_ns * 1e-9 >= t_halt + 0.4] or halted[-100:]
+    assert len(late) >= 10, [t.t_ns for t in halted[-3:]]
+    np.testing.assert_allclose(late[-1].q_rad, late[0].q_rad, atol=1e-9)
+
+
+def _injected_args(event: str) -> tuple[str, ...]:
+    return ("--hand-wrench", f"{PULL}@{HAND_S}-60", "--inject", f"{event}@{EVENT_S}")
+
+
+@pytest.mark.parametrize(("event", "condition"), [e for e in EVENTS if e[0] != "connection-drop"])
 def test_injected_state_halts_the_loop_and_nothing_resumes(
     event: str, condition: RobotCondition
 ) -> None:
     """Hand guiding under a steady pull: the injected state is reported with its condition,
     the control loop commands zero from then on and the arm stays put while the pull goes on."""
-    # The emulator's clock starts when it is ready; connecting takes ~0.1 s of it (idle
-    # machine), so the hand starts pulling well after the tare, and the event comes once the
-    # pull moves the arm; from the first halted tick on (100 ticks at least) every tick is halted.
-    args = ("--hand-wrench", f"{PULL}@{HAND_S}-60", "--inject", f"{event}@{EVENT_S}")
-    with ur_emulator(*args) as emu, looping(emu) as (loop, backend):
-        assert t_s(backend.read_state()) < HAND_S, "tared after the hand acted: too slow a start"
-        before = run_loop(loop, EVENT_S - 0.1)
-        watchdog = [line for line in emu.lines if "watchdog" in line]
-        assert not before[-1].protective_stop, (backend.read_state().status, watchdog)
-        assert float(np.abs(before[-1].qd_rad_s).max()) > 1e-3, "the pull must move the arm"
-        after = run_loop(loop, EVENT_S + 0.6, wall_s=1.5)
-        state = backend.read_state()
-        assert state.protective_stop
-        assert state.status.condition is condition, state.status
-        first = next(k for k, t in enumerate(after) if t.protective_stop)
-        halted = after[first:]
-        t_halt = halted[0].t_ns * 1e-9
-        wall_end = time.monotonic() + 1.5
-        # 0.6 s of the robot's clock, not a tick count: a loaded machine ticks slower than 500 Hz.
-        while halted[-1].t_ns * 1e-9 < t_halt + 0.6 and time.monotonic() < wall_end:
-            halted.append(loop.tick())
-            time.sleep(0.002)
-        assert all(t.protective_stop for t in halted)  # from the first halted tick on
-        # Past any stop ramp; a lost link's clock stands still: then the last 100 ticks.
-        late = [t for t in halted if t.t_ns * 1e-9 >= t_halt + 0.4] or halted[-100:]
-        assert len(late) >= 10, [t.t_ns for t in halted[-3:]]
-        np.testing.assert_allclose(late[-1].q_rad, late[0].q_rad, atol=1e-9)
+    with ur_emulator(*_injected_args(event)) as emu, looping(emu) as (loop, backend):
+        _halts_and_holds(loop, backend, condition, emu.log)
+        assert "power on" not in emu.log() and "brake release" not in emu.log()
+
+
+CRASHES = (-signal.SIGSEGV, -signal.SIGABRT)
+"""The exit codes of a process that a crash inside a native client library ended."""
+
+
+def _dropped_in_a_process_of_its_own(host: str, report: Connection) -> None:
+    """The control loop of :func:`test_a_dropped_connection_halts_the_loop_and_nothing_resumes`,
+    in the process of its own that test starts: sends "ok" or what failed."""
+    try:
+        backend = URBackend(DESC, URSetup(host=host))
+        loop = ControlLoop(DESC, ControllerParams(), backend)
+        with real_time():
+            loop.start()
+            try:
+                _halts_and_holds(
+                    loop, backend, RobotCondition.CONNECTION_LOST, lambda: "(in the test's log)"
+                )
+            finally:
+                loop.close()
+    except BaseException as exc:
+        report.send(f"{type(exc).__name__}: {exc}")
+    else:
+        report.send("ok")
+
+
+def test_a_dropped_connection_halts_the_loop_and_nothing_resumes() -> None:
+    """As above for a connection drop, with the control loop in a process of its own.
+
+    ur_rtde 1.6.5 can crash the process whose link drops (docs/hardware.md, "A lost connection
+    can crash the control process"); here that took down a test worker. So the loop runs in a
+    child process, and the one other end accepted is that crash (SIGSEGV or SIGABRT), after
+    which the emulator's RTDE watchdog must stop the program (the arm at rest). Nothing
+    resumes either way."""
+    with ur_emulator(*_injected_args("connection-drop")) as emu:
+        ctx = multiprocessing.get_context("spawn")
+        reader, writer = ctx.Pipe(duplex=False)
+        child = ctx.Process(target=_dropped_in_a_process_of_its_own, args=(emu.host, writer))
+        child.start()
+        writer.close()
+        child.join(120.0)
+        if child.is_alive():
+            child.kill()
+            child.join()
+            raise AssertionError("the control loop's process did not finish in 120 s")
+        try:
+            outcome = reader.recv() if reader.poll() else None
+        except EOFError:  # the child ended without a word
+            outcome = None
+        if outcome is None and child.exitcode in CRASHES:
+            assert emu.wait_for("stopped: RTDE watchdog", timeout_s=10.0), emu.log()
+        else:
+            assert outcome == "ok", (outcome, child.exitcode, emu.log())
+            assert child.exitcode == 0, child.exitcode
         assert "power on" not in emu.log() and "brake release" not in emu.log()
 
 
