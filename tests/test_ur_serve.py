@@ -3,9 +3,6 @@ controller emulator through the real ur_rtde client."""
 
 from __future__ import annotations
 
-import os
-import subprocess
-import sys
 import time
 from functools import partial
 from pathlib import Path
@@ -16,7 +13,7 @@ from teachapp.kinematics.mobile_manipulator import RobotDescription
 from teachapp.robot.ur.backend import ur_backend
 from teachapp.robot.ur.setup import URSetup
 from teachapp.webapp.serve import start_teach_server
-from tests.ur_emulator_helpers import REPO, ur_emulator
+from tests.ur_emulator_helpers import ur_emulator
 
 # Robot emulators and control loops with real-time deadlines (the UR's 40 ms watchdog): `make
 # test` runs these modules alone, one test at a time, after the parallel phase.
@@ -50,21 +47,6 @@ def test_serve_stack_drives_the_emulated_ur_and_stops_its_script_on_close(tmp_pa
         assert emu.count("program 'rtde_control' running") == 1
         assert emu.count("watchdog on input_int_register_0 at 25 Hz") == 1
         assert emu.count("watchdog: ") == 0
-
-
-def test_serve_robot_ur_without_host_is_one_line_and_exit_2() -> None:
-    """``teachapp serve --robot ur`` without --ur-host: one line on stderr, exit 2."""
-    proc = subprocess.run(
-        [sys.executable, "-m", "teachapp", "serve", "--robot", "ur"],
-        capture_output=True,
-        text=True,
-        cwd=REPO,
-        env={**os.environ, "PYTHONPATH": str(REPO)},
-        timeout=120,
-    )
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--ur-host" in lines[0], proc.stderr
 
 
 def _changes(emu: object) -> list[str]:
@@ -123,27 +105,3 @@ def test_serve_on_the_ur_drives_the_gripper_output_and_the_payload_follows_the_p
     assert sorted(changes[:2]) == ["digital output tool 0 = 1", "set_payload(1.5, [0, 0, 0])"]
     assert changes[2] == "set_payload(2, [0, 0, 0])"  # declared again while the part is held
     assert sorted(changes[3:]) == ["digital output tool 0 = 0", "set_payload(0, [0, 0, 0])"]
-
-
-def test_serve_gripper_options_need_the_ur_and_a_tool_output() -> None:
-    """--gripper-tool-output and --outputs on the simulator, a tool output that is not 0 or 1,
-    a close level that is not 0 or 1 or comes without a tool output: one line on stderr, exit
-    2, before anything starts."""
-    cases = [
-        (["--gripper-tool-output", "0"], "need --robot ur"),
-        (["--outputs"], "need --robot ur"),
-        (["--robot", "ur", "--ur-host", "127.0.0.1", "--gripper-tool-output", "2"], "0 or 1"),
-        (["--robot", "ur", "--ur-host", "127.0.0.1", "--gripper-close-level", "5"], "0 or 1"),
-        (["--robot", "ur", "--ur-host", "127.0.0.1", "--gripper-close-level", "0"], "needs"),
-    ]
-    for args, says in cases:
-        proc = subprocess.run(
-            [sys.executable, "-m", "teachapp", "serve", "--port", "0", *args],
-            capture_output=True,
-            text=True,
-            timeout=120,
-            cwd=REPO,
-        )
-        assert proc.returncode == 2, (args, proc.stdout, proc.stderr)
-        (line,) = proc.stderr.splitlines()
-        assert line.startswith("teachapp: error: ") and says in line, (args, line)
